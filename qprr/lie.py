@@ -22,7 +22,9 @@ RIGID_TOL = 1e-6
 def check_finite(x: np.ndarray, name: str) -> np.ndarray:
     """Return ``x`` as float64, raising :class:`InputError` if it holds NaN or inf."""
     a = np.asarray(x, dtype=np.float64)
-    if not np.all(np.isfinite(a)):
+    # A finite sum proves every entry finite (NaN and ±inf propagate); only a non-finite sum,
+    # which finite entries can also give by overflow, needs the element-wise test.
+    if not math.isfinite(a.sum()) and not np.isfinite(a).all():
         raise InputError(name, "contains NaN or inf; pass finite values.")
     return a
 

@@ -133,10 +133,35 @@ class JointLimits:
             raise InputError("q", "contains NaN or inf.")
         if (q < self.q_min).any() or (q > self.q_max).any():
             q = self.check_configuration(q)
-        k = self.gain / dt
-        # lb = max(−q̇_max, γ(q_min − q)/dt), ub = min(q̇_max, γ(q_max − q)/dt).
-        lb = np.maximum(self._vel_lb, k * (self.q_min - q))
-        ub = np.minimum(self._vel_ub, k * (self.q_max - q))
+        return self.rate_bounds(q, dt)
+
+    def rate_bounds(self, q: np.ndarray, dt: float,
+                    out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`bounds` for a finite float64 q of shape (n,) and a float dt > 0, checked only
+        as far as the box itself shows: the per-step kernel of :class:`qprr.stepper.Stepper`.
+
+        A q outside its limits turns the sign of a position term; such a q goes through
+        :meth:`bounds`, which clips round-off or raises InfeasibleError.
+        Without position limits q does not enter the box and is not looked at. (A q that
+        :meth:`bounds` has checked and clipped always passes the sign test.) ``out``, a 2×n
+        buffer, receives (lb, ub) as its rows; they are returned as views of it.
+        """
+        has_position, vel_lb, vel_ub, q_box = self._cache
+        box = np.empty((2, self.n)) if out is None else out
+        if not has_position:
+            box[0], box[1] = vel_lb, vel_ub
+            return box[0], box[1]
+        # lb = max(−q̇_max, γ(q_min − q)/dt), ub = min(q̇_max, γ(q_max − q)/dt), both rows of one
+        # array (fewer numpy calls: this runs once per step).
+        np.subtract(q_box, q, out=box)
+        box *= self.gain / dt
+        lb, ub = box[0], box[1]
+        if not (max(lb.tolist()) <= 0.0 <= min(ub.tolist())):  # (lists: cheaper at n ≈ 7)
+            lb, ub = self.bounds(q, dt)
+            box[0], box[1] = lb, ub
+            return box[0], box[1]
+        np.maximum(lb, vel_lb, out=lb)
+        np.minimum(ub, vel_ub, out=ub)
         return lb, ub
 
     @property
@@ -157,8 +182,10 @@ class JointLimits:
         return bool(self._cache[0] or np.isfinite(self._vel_ub).any())
 
     @cached_property
-    def _cache(self) -> tuple[bool, np.ndarray, np.ndarray]:
+    def _cache(self) -> tuple[bool, np.ndarray, np.ndarray, np.ndarray]:
+        """(has position limits, −q̇_max, q̇_max, the rows (q_min, q_max))."""
         has_position = bool(np.isfinite(self.q_min).any() or np.isfinite(self.q_max).any())
+        q_box = np.stack([self.q_min, self.q_max])
         if self.qdot_max is None:
-            return has_position, np.full(self.n, -np.inf), np.full(self.n, np.inf)
-        return has_position, -self.qdot_max, self.qdot_max.copy()
+            return has_position, np.full(self.n, -np.inf), np.full(self.n, np.inf), q_box
+        return has_position, -self.qdot_max, self.qdot_max.copy(), q_box

@@ -20,6 +20,8 @@ from qprr.lie import check_vector
 #: Folder of the shipped MJCF models (``models/`` at the repository root), or ``$QPRR_MODELS``.
 MODELS_DIR = Path(os.environ.get("QPRR_MODELS", Path(__file__).resolve().parent.parent / "models"))
 
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+
 _SUPPORTED = {int(mujoco.mjtJoint.mjJNT_HINGE): "hinge", int(mujoco.mjtJoint.mjJNT_SLIDE): "slide"}
 
 
@@ -97,6 +99,7 @@ class Robot:
             )
         self.data = mujoco.MjData(m)
         self.n = int(m.nq)
+        self._bind_views()
         self.joint_names = [
             mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}" for j in range(m.njnt)
         ]
@@ -121,6 +124,25 @@ class Robot:
             hi = np.where(np.isfinite(self.q_max), self.q_max, np.pi)
             home = np.clip(np.zeros(self.n), lo, hi)
         self.home = home
+
+    def _bind_views(self) -> None:
+        """Buffers and views into ``data`` for the kinematics kernel (rebuilt on unpickling,
+        where ``data`` is a copy)."""
+        d = self.data
+        self._jac_world = np.empty((2, 3, self.model.nv))  # mj_jacSite's (J_p, J_ω), world axes
+        self._qpos = d.qpos
+        self._site_R = d.site_xmat[self._site].reshape(3, 3)
+        self._site_p = d.site_xpos[self._site]
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        for key in ("_jac_world", "_qpos", "_site_R", "_site_p"):
+            state.pop(key, None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
 
     @classmethod
     def load(cls, name_or_path: str | os.PathLike[str], ee_site: str = "ee") -> Robot:
@@ -161,10 +183,38 @@ class Robot:
         mujoco.mj_kinematics(self.model, self.data)
 
     def _pose(self) -> np.ndarray:
-        g = np.eye(4)
-        g[:3, :3] = self.data.site_xmat[self._site].reshape(3, 3)
-        g[:3, 3] = self.data.site_xpos[self._site]
+        g = np.empty((4, 4))
+        g[:3, :3] = self._site_R
+        g[:3, 3] = self._site_p
+        g[3] = _LAST_ROW
         return g
+
+    def jacobian_into(self, q: np.ndarray, out: np.ndarray, frame: str = "body") -> None:
+        """Write the end-effector Jacobian at q into ``out`` (6×n, C-ordered float64): the
+        allocation-free kernel of :meth:`fk_jacobian`, for loops that keep one buffer.
+
+        q is not validated here (pass a finite float64 vector of shape (n,)); afterwards
+        :meth:`last_pose` gives g(q). ``frame``: ``"body"`` for J^b (g⁻¹ġ = J^b θ̇),
+        ``"spatial"`` for J^s (ġg⁻¹ = J^s θ̇); rows (v, ω).
+        """
+        m, d = self.model, self.data
+        self._qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        jac = self._jac_world
+        mujoco.mj_jacSite(m, d, jac[0], jac[1], self._site)
+        if frame == "body":
+            # J^b = [Rᵀ J_p; Rᵀ J_ω] (Lynch & Park eq. 5.18, from world-frame point Jacobians).
+            np.matmul(self._site_R.T, jac, out=out.reshape(2, 3, -1))
+        else:
+            # J^s = [J_p + [p] J_ω; J_ω]: v_s = ṗ − ω × p = ṗ + p × ω (Lynch & Park eq. 5.11).
+            x, y, z = self._site_p
+            out[:3] = jac[0] + np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ jac[1]
+            out[3:] = jac[1]
+
+    def last_pose(self) -> np.ndarray:
+        """g(q) of the q last passed to a kinematics call (:meth:`jacobian_into`, :meth:`fk`)."""
+        return self._pose()
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Forward kinematics g(θ): the 4×4 pose of the end-effector site in the base frame."""
@@ -184,20 +234,9 @@ class Robot:
         """
         if frame not in ("body", "spatial"):
             raise InputError("frame", f"expected 'body' or 'spatial', got {frame!r}.")
-        self._kinematics(self.check_q(q))
-        mujoco.mj_comPos(self.model, self.data)
-        jac = np.empty((6, self.model.nv))  # rows: J_p, J_ω in world coordinates
-        mujoco.mj_jacSite(self.model, self.data, jac[:3], jac[3:], self._site)
-        g = self._pose()
-        if frame == "body":
-            # J^b = [Rᵀ J_p; Rᵀ J_ω] (Lynch & Park eq. 5.18, from world-frame point Jacobians).
-            R_t = g[:3, :3].T
-            jac[:3] = R_t @ jac[:3]
-            jac[3:] = R_t @ jac[3:]
-        else:
-            # J^s = [J_p + [p] J_ω; J_ω]: v_s = ṗ − ω × p = ṗ + p × ω (Lynch & Park eq. 5.11).
-            jac[:3] += np.cross(g[:3, 3], jac[3:], axis=0)
-        return g, jac
+        jac = np.empty((6, self.model.nv))
+        self.jacobian_into(self.check_q(q), jac, frame)
+        return self._pose(), jac
 
     def jacobian(self, q: np.ndarray, frame: str = "body") -> np.ndarray:
         """The 6×n end-effector Jacobian, rows (v, ω).
