@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
-from scipy.linalg import solve_triangular
+from scipy.linalg import lapack
 
 from qprr.errors import InputError, SingularJacobianError
 
@@ -86,6 +86,43 @@ def _weight(W: np.ndarray | None, n: int) -> np.ndarray:
     return np.eye(n) if W is None else W
 
 
+def _add_to_diagonal(A: np.ndarray, value: float) -> None:
+    """A += value·I in place (A square and C-contiguous, as the products here are)."""
+    A.ravel()[:: A.shape[0] + 1] += value
+
+
+def _spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A⁻¹b for a symmetric A, by Cholesky (LAPACK dposv) when A is positive definite, else by
+    LU (np.linalg.solve, which raises LinAlgError when A is singular)."""
+    _, x, info = lapack.dposv(A, b)
+    return x if info == 0 else np.linalg.solve(A, b)
+
+
+def _min_norm_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Householder QR/LQ least squares (LAPACK dgels) of a full-rank A (m×n): the minimum-norm
+    solution of Ax = b when m < n, the least-squares solution of min ‖Ax − b‖ when m ≥ n.
+    Round-off grows with cond(A), not cond(A)² as through the normal equations.
+
+    Raises:
+        np.linalg.LinAlgError: A is rank deficient (an exactly zero diagonal of R).
+    """
+    m, n = A.shape
+    rhs = np.zeros(max(m, n))
+    rhs[:m] = b
+    _, x, info = lapack.dgels(A, rhs)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"rank-deficient matrix in least squares (dgels info {info})")
+    return x[:n]
+
+
+def _triangular_solve(L: np.ndarray, b: np.ndarray, trans: int = 0) -> np.ndarray:
+    """L⁻¹b (trans=0) or L⁻ᵀb (trans=1) for a lower-triangular L (LAPACK dtrtrs)."""
+    x, info = lapack.dtrtrs(L, b, lower=1, trans=trans)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular triangular factor (dtrtrs info {info})")
+    return x
+
+
 @dataclass(frozen=True)
 class Variant:
     """Base class of the pseudo-inverse variants (immutable).
@@ -113,6 +150,16 @@ class Variant:
         """The textbook closed form J^† ξ."""
         raise NotImplementedError
 
+    def closed_form_batch(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """:meth:`closed_form` for a stack of problems: J (K×m×n), ξ (K×m) → θ̇ (K×n).
+
+        The base class loops; the damped variants without weights vectorize it.
+        """
+        out = np.empty((J.shape[0], J.shape[2]))
+        for k in range(J.shape[0]):
+            out[k] = self.closed_form(J[k], xi[k])
+        return out
+
     def objective(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> float:
         """Value of the least-squares objective at θ̇ (constant terms included)."""
         raise NotImplementedError
@@ -121,6 +168,10 @@ class Variant:
         """Gradient Pθ̇ + q of the QP's objective at θ̇."""
         qp = self.qp(J, xi)
         return qp.P @ qdot + qp.q
+
+    def gradient_batch(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """:meth:`gradient` over a stack: J (K×m×n), ξ (K×m), θ̇ (K×n) → (K×n)."""
+        return np.array([self.gradient(J[k], xi[k], qdot[k]) for k in range(len(qdot))])
 
     def closed_form_restricted(
         self, J: np.ndarray, xi: np.ndarray, free: np.ndarray, x_fixed: np.ndarray
@@ -219,6 +270,7 @@ class Weighted(Variant):
             W = np.asarray(self.W, dtype=np.float64)
             n = W.shape[0] if W.ndim >= 1 else 0
             object.__setattr__(self, "W", check_spd(W, n, "W"))
+            object.__setattr__(self, "_W_chol", np.linalg.cholesky(self.W))
         if not (np.isfinite(self.rcond) and self.rcond >= 0.0):
             raise InputError("rcond", f"must be finite and ≥ 0, got {self.rcond}.")
 
@@ -245,24 +297,21 @@ class Weighted(Variant):
     def closed_form(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
         """W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹ξ (fat), J⁻¹ξ (square), (JᵀJ)⁻¹Jᵀξ (tall) (Lynch & Park eq. 6.7).
 
-        Evaluated through QR factorizations rather than the normal equations, so that the
-        round-off grows with cond(J), not cond(J)²: fat, with W = LLᵀ and J̃ = JL⁻ᵀ = (QR)ᵀ,
-        θ̇ = L⁻ᵀQR⁻ᵀξ; tall, J = QR, θ̇ = R⁻¹Qᵀξ.
+        Evaluated through Householder QR (LAPACK dgels) rather than the normal equations, so
+        that the round-off grows with cond(J), not cond(J)²: fat, with W = LLᵀ and J̃ = JL⁻ᵀ,
+        θ̇ = L⁻ᵀ J̃ᵀ(J̃J̃ᵀ)⁻¹ξ (J̃'s minimum-norm solution); tall, θ̇ = R⁻¹Qᵀξ with J = QR.
         """
         m, n = J.shape
-        if m < n:
-            if self.W is None:
-                Q, R = np.linalg.qr(J.T)
-                return Q @ solve_triangular(R, xi, trans="T")
-            L = np.linalg.cholesky(self.joint_weight(n))
-            Jt = solve_triangular(L, J.T, lower=True)  # J̃ᵀ = L⁻¹Jᵀ
-            Q, R = np.linalg.qr(Jt)
-            return solve_triangular(L, Q @ solve_triangular(R, xi, trans="T"), lower=True,
-                                    trans="T")
+        if n == 0:  # every joint fixed (a free-joint subproblem of the cross-check)
+            return np.zeros(0)
+        if m < n and self.W is not None:
+            self.joint_weight(n)
+            L = self._W_chol
+            Jt = _triangular_solve(L, J.T)  # J̃ᵀ = L⁻¹Jᵀ
+            return _triangular_solve(L, _min_norm_solve(Jt.T, xi), trans=1)
         if m == n:
             return np.linalg.solve(J, xi)
-        Q, R = np.linalg.qr(J)
-        return solve_triangular(R, Q.T @ xi)
+        return _min_norm_solve(J, xi)  # fat: Jᵀ(JJᵀ)⁻¹ξ; tall: (JᵀJ)⁻¹Jᵀξ
 
     def objective(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> float:
         if self._is_fat(J):
@@ -360,6 +409,8 @@ class DampedWeighted(Variant):
             if val is not None:
                 a = np.asarray(val, dtype=np.float64)
                 object.__setattr__(self, attr, check_spd(a, a.shape[0] if a.ndim else 0, attr))
+        if self.W is not None:
+            object.__setattr__(self, "_W_chol", np.linalg.cholesky(self.W))
 
     def joint_weight(self, n: int) -> np.ndarray:
         if self.W is not None and self.W.shape != (n, n):
@@ -383,24 +434,67 @@ class DampedWeighted(Variant):
     def qp(self, J: np.ndarray, xi: np.ndarray) -> QP:
         """P = JᵀW_xJ + ρ²W, q = −JᵀW_xξ (normal equations of the damped objective)."""
         n = J.shape[1]
-        JtWx = J.T if self.Wx is None else J.T @ self.task_weight(J.shape[0])
-        P = JtWx @ J
-        if self.W is None:
-            P.flat[:: n + 1] += self.rho**2
-        else:
-            P += self.rho**2 * self.joint_weight(n)
-        return QP(P=P, q=-(JtWx @ xi))
+        P, q = np.empty((n, n)), np.empty(n)
+        self.qp_into(J, xi, P, q)
+        return QP(P=P, q=q)
+
+    def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> None:
+        """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,): for loops that
+        keep them (this QP has no equality rows)."""
+        JtWx = J.T if self.Wx is None else J.T.dot(self.task_weight(J.shape[0]))
+        np.dot(JtWx, J, out=P)
+        np.add(P, self._damping(J.shape[1]), out=P)
+        np.dot(JtWx, xi, out=q)
+        np.negative(q, out=q)
+
+    def _damping(self, n: int) -> np.ndarray:
+        """ρ²W (n×n), computed once per n (the variant is immutable)."""
+        cache = self.__dict__.setdefault("_damping_cache", {})
+        D = cache.get(n)
+        if D is None:
+            D = cache[n] = self.rho**2 * self.joint_weight(n)
+        return D
 
     def closed_form(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
         """W⁻¹Jᵀ(JW⁻¹Jᵀ + ρ²W_x⁻¹)⁻¹ξ (damped least squares, Lynch & Park §6.3; Wampler 1986)."""
         m, n = J.shape
-        WinvJt = J.T if self.W is None else np.linalg.solve(self.joint_weight(n), J.T)
-        A = J @ WinvJt
+        if n == 0:  # every joint fixed (a free-joint subproblem of the cross-check)
+            return np.zeros(0)
+        if self.rho == 0.0 and m > n:
+            # ρ = 0 on a tall J: the (W_x-weighted) least squares (JᵀW_xJ)⁻¹JᵀW_xξ, where
+            # JW⁻¹Jᵀ (m×m, rank ≤ n < m) is singular; with W_x = LLᵀ, min ‖Lᵀ(Jθ̇ − ξ)‖.
+            if self.Wx is None:
+                return _min_norm_solve(J, xi)
+            L = np.linalg.cholesky(self.task_weight(m))
+            return _min_norm_solve(L.T @ J, L.T @ xi)
+        if self.W is None:
+            WinvJt = J.T
+        else:
+            self.joint_weight(n)
+            WinvJt = lapack.dpotrs(self._W_chol, J.T, lower=1)[0]
+        A = J.dot(WinvJt)
         if self.Wx is None:
-            A.flat[:: m + 1] += self.rho**2
+            _add_to_diagonal(A, self.rho**2)
         else:
             A += self.rho**2 * np.linalg.inv(self.task_weight(m))
-        return WinvJt @ np.linalg.solve(A, xi)
+        return WinvJt.dot(_spd_solve(A, xi))
+
+    def closed_form_batch(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """Jᵀ(JJᵀ + ρ²I)⁻¹ξ over a stack J (K×m×n), ξ (K×m) in one batched solve (W = I,
+        W_x = I, ρ > 0; otherwise one :meth:`closed_form` per problem)."""
+        if self.W is not None or self.Wx is not None or self.rho == 0.0 or not len(J):
+            return super().closed_form_batch(J, xi)
+        Jt = J.transpose(0, 2, 1)
+        A = J @ Jt
+        A += self.rho**2 * np.eye(J.shape[1])
+        return (Jt @ np.linalg.solve(A, xi[..., None]))[..., 0]
+
+    def gradient_batch(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """∇ = Jᵀ(Jθ̇ − ξ) + ρ²θ̇ over a stack (W = I, W_x = I; otherwise per problem)."""
+        if self.W is not None or self.Wx is not None:
+            return super().gradient_batch(J, xi, qdot)
+        r = np.einsum("kij,kj->ki", J, qdot) - xi
+        return np.einsum("kij,ki->kj", J, r) + self.rho**2 * qdot
 
     def gradient(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """∇ = −JᵀW_x(ξ − Jθ̇) + ρ²Wθ̇ (the QP's Pθ̇ + q)."""
