@@ -160,6 +160,22 @@ class Backend:
     ) -> BackendResult:
         raise NotImplementedError
 
+    def solve_trusted(
+        self,
+        P: np.ndarray,
+        q: np.ndarray,
+        A: np.ndarray | None,
+        b: np.ndarray | None,
+        lb: np.ndarray | None,
+        ub: np.ndarray | None,
+        initvals: np.ndarray | None = None,
+    ) -> BackendResult:
+        """:meth:`solve` for inputs qprr has already checked: float64 arrays of consistent
+        shapes, A and b both set or both None, lb and ub both set or both None, lb ≤ ub. A
+        backend may skip its own input checks here (the fast path does); by default it is
+        :meth:`solve`."""
+        return self.solve(P, q, A, b, lb, ub, initvals)
+
     def reset(self) -> None:
         """Forget any state kept between calls (a new problem structure follows)."""
 

@@ -205,6 +205,7 @@ class FastBackend(Backend):
         self.builds = 0
         self.updates = 0
         self._key: tuple | None = None
+        self._model: Any = None
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(settings={self.settings!r})"
@@ -246,6 +247,11 @@ class FastBackend(Backend):
             # ProxQP reports "solved" (x = 0, no iteration) on an empty box: refuse it up front.
             raise SolverError(self.name, "infeasible: empty box, lb > ub at indices "
                                          f"{np.flatnonzero(lb > ub).tolist()}")
+        return self.solve_trusted(P, q, A, b, lb, ub, initvals)
+
+    def solve_trusted(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+        """:meth:`solve` without its input checks, for inputs qprr has checked (see
+        :meth:`qprr.backends.Backend.solve_trusted`): A has at least one row, lb ≤ ub."""
         key = self._structure(q.shape[0], A, lb, ub)
         start = time.perf_counter()
         warm = key == self._key
@@ -326,8 +332,8 @@ class DaqpBackend(FastBackend):
         self._H = np.array(P, order="C")
         self._f = q.copy()
         self._A = np.array(A, order="C") if A is not None else np.zeros((0, n))
-        self._bu = np.empty(ms + meq)
-        self._bl = np.empty(ms + meq)
+        self._bounds = np.empty((2, ms + meq))  # rows (lower, upper), as kept_buffers() gives
+        self._bl, self._bu = self._bounds[0], self._bounds[1]
         self._fill_bounds(b, lb, ub)
         sense = np.zeros(ms + meq, dtype=c_int)
         sense[ms:] = 5
@@ -371,10 +377,65 @@ class DaqpBackend(FastBackend):
         if exitflag != 1:
             raise SolverError(self.name, f"not solved (exitflag {exitflag}: "
                                          f"{_DAQP_EXITFLAGS.get(exitflag, 'unknown')})")
-        lam = np.asarray(info["lam"], dtype=np.float64)
+        return x, self._extras(info)
+
+    def _extras(self, info: dict[str, Any]) -> dict[str, Any]:
+        lam = info["lam"]  # DAQP returns new arrays on every solve: views are safe to keep
         ms = self._ms
-        return np.array(x, dtype=np.float64), {"z_box": lam[:ms].copy(), "y": lam[ms:].copy(),
-                                                "iterations": info.get("iterations")}
+        return {"z_box": lam[:ms], "y": lam[ms:], "iterations": info.get("iterations")}
+
+    def kept_buffers(self, n: int, box: bool) -> tuple[np.ndarray, np.ndarray,
+                                                         np.ndarray] | None:
+        """The arrays the kept model reads, for a caller that writes its next problem in place
+        (min ½xᵀHx + fᵀx s.t. lower ≤ x ≤ upper, no equality rows) and then calls
+        :meth:`solve_kept`: ``(H, f, bounds)`` with bounds a 2×n array of rows (lower, upper),
+        or None when no model of that structure is kept (solve once through :meth:`solve`
+        first). The buffers stay valid until the model is rebuilt or reset.
+        """
+        if self._model is None or self._key != (n, 0, box):
+            return None
+        return self._H, self._f, self._bounds
+
+    def solve_kept(self) -> BackendResult:
+        """Update the kept model from the buffers of :meth:`kept_buffers` and solve it; on a
+        failure, :meth:`solve_trusted` on copies of them (a fresh model, as ever)."""
+        start = time.perf_counter()
+        model = self._model
+        if self._ms:
+            exitflag = model.update(H=self._H, f=self._f, bupper=self._bu, blower=self._bl)
+        else:
+            exitflag = model.update(H=self._H, f=self._f)
+        if exitflag is None or exitflag >= 0:
+            x, _, exitflag, info = model.solve()
+            if exitflag == 1 and math.isfinite(x.dot(x)):  # (NaN and inf propagate)
+                self.updates += 1
+                lam, ms = info["lam"], self._ms
+                return BackendResult(x, "solved", time.perf_counter() - start,
+                                     {"z_box": lam[:ms], "y": lam[ms:],
+                                      "iterations": info.get("iterations"), "warm": True,
+                                      "retried": False})
+        # The kept state is only a speed-up and must not decide the answer: retry once on a
+        # fresh model (as FastBackend.solve does after a failed warm call).
+        problem = (self._H.copy(), self._f.copy(), None, None,
+                   *((self._bl.copy(), self._bu.copy()) if self._ms else (None, None)))
+        self.reset()
+        result = FastBackend.solve_trusted(self, *problem)
+        result.extras["retried"] = True
+        return result
+
+    def solve_trusted(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+        """The per-step path: a problem without equality rows that fits the kept model is
+        copied into its buffers and solved by :meth:`solve_kept`; anything else goes through
+        :meth:`FastBackend.solve_trusted` (which rebuilds the model and retries on failure, so
+        answers and errors are the same)."""
+        if A is not None or self.kept_buffers(q.shape[0], lb is not None) is None:
+            return super().solve_trusted(P, q, A, b, lb, ub, initvals)
+        self._H[...] = P
+        self._f[...] = q
+        if lb is not None:
+            self._bl[...] = lb
+            self._bu[...] = ub
+        return self.solve_kept()
 
 
 #: qpsolvers' spellings of ProxQP settings, back to ProxQP's own (``rho`` → ``default_rho``).

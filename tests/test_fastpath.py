@@ -505,7 +505,28 @@ def test_retry_only_after_a_warm_failure(monkeypatch: pytest.MonkeyPatch) -> Non
     (J1, xi1), (J2, xi2) = _walk(17, steps=2)
     qp1, qp2 = qprr.Damped(rho=RHO).qp(J1, xi1), qprr.Damped(rho=RHO).qp(J2, xi2)
     fast.solve(qp1.P, qp1.q, None, None, None, None)
-    real_solve, calls = fast._solve, []
+    calls = []
+
+    class FlakyModel:
+        """The kept daqp.Model, whose next solve reports an iteration limit."""
+
+        def __init__(self, model) -> None:
+            self.model = model
+
+        def update(self, **kwargs):
+            return self.model.update(**kwargs)
+
+        def solve(self):
+            calls.append("warm")
+            return np.full(qp2.q.size, np.nan), 0.0, -4, {}
+
+    fast._model = FlakyModel(fast._model)
+    res = fast.solve(qp2.P, qp2.q, None, None, None, None)
+    assert calls == ["warm"] and res.extras["retried"] and not res.extras["warm"]
+    assert (fast.builds, fast.updates) == (2, 0)
+    assert not isinstance(fast._model, FlakyModel)  # the retry built a fresh model
+    np.testing.assert_allclose(res.x, np.linalg.solve(qp2.P, -qp2.q), atol=1e-8)
+    real_solve = fast._solve
 
     def flaky(initvals):
         calls.append(initvals)
@@ -514,10 +535,6 @@ def test_retry_only_after_a_warm_failure(monkeypatch: pytest.MonkeyPatch) -> Non
         return real_solve(initvals)
 
     monkeypatch.setattr(fast, "_solve", flaky)
-    res = fast.solve(qp2.P, qp2.q, None, None, None, None)
-    assert len(calls) == 2 and res.extras["retried"] and not res.extras["warm"]
-    assert (fast.builds, fast.updates) == (2, 0)
-    np.testing.assert_allclose(res.x, np.linalg.solve(qp2.P, -qp2.q), atol=1e-8)
     calls.clear()
     fast.reset()
     with pytest.raises(SolverError, match="injected"):
