@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linprog
 
-from qprr.backends import Backend, get_backend
+from qprr.backends import Backend, BackendResult, get_backend
 from qprr.errors import (
     CrossCheckError,
     CrossCheckWarning,
@@ -63,7 +63,7 @@ class Solution:
     @property
     def n_active(self) -> int:
         """Number of joints at a bound."""
-        return int(self.active.sum())
+        return int(np.count_nonzero(self.active))
 
 
 def check_jacobian(J: np.ndarray, name: str = "J") -> np.ndarray:
@@ -141,42 +141,73 @@ def solve(
         if limits.n != n:
             raise InputError("limits", f"has {limits.n} joints but J has {n} columns.")
         lb, ub = limits.bounds(q, dt)
+    return checked_solve(J, xi, variant, backend, lb, ub, limits=limits,
+                         cross_check=cross_check, tolerance=tolerance)
 
-    qp = variant.qp(J, xi)
-    box_lb, box_ub = (lb, ub) if limits is not None and limits.bounded else (None, None)
-    try:
-        result = backend.solve(qp.P, qp.q, qp.A, qp.b, box_lb, box_ub)
-    except SolverError:
-        if qp.A is not None and lb is not None and not _feasible(J, xi, lb, ub):
-            raise _infeasible(J, xi, lb, ub, limits) from None
-        raise
+
+def checked_solve(
+    J: np.ndarray,
+    xi: np.ndarray,
+    variant: Variant,
+    backend: Backend,
+    lb: np.ndarray | None,
+    ub: np.ndarray | None,
+    *,
+    limits: JointLimits | None = None,
+    cross_check: str = "raise",
+    tolerance: float | None = None,
+) -> Solution:
+    """The QP of ``variant`` with the box lb ≤ θ̇ ≤ ub, solved and cross-checked, on inputs that
+    are already valid: the kernel of :func:`solve` and :class:`qprr.stepper.Stepper`.
+
+    J (body or spatial, m×n) and ξ must be finite float64 arrays of matching shapes, the variant
+    validated for J, lb ≤ ub (or both None), and ``cross_check`` one of
+    :data:`CROSS_CHECK_POLICIES`; :func:`solve` checks all of that. ``limits`` (which gave the
+    bounds) names the joints in an :class:`~qprr.errors.InfeasibleError` and says whether the
+    box is passed to the backend at all (not when every bound is infinite).
+    """
+    result = solve_qp(J, xi, variant, backend, lb, ub, limits)
+    return check_solution(J, xi, variant, backend, result, lb, ub, cross_check=cross_check,
+                          tolerance=tolerance)
+
+
+def check_solution(
+    J: np.ndarray,
+    xi: np.ndarray,
+    variant: Variant,
+    backend: Backend,
+    result: BackendResult,
+    lb: np.ndarray | None,
+    ub: np.ndarray | None,
+    *,
+    cross_check: str = "raise",
+    tolerance: float | None = None,
+) -> Solution:
+    """The cross-check of a solved QP (``result`` of :func:`solve_qp`) against the closed
+    form, and its :class:`Solution` (the second half of :func:`checked_solve`)."""
     x = result.x
     closed = None
     deviation = float("nan")
     tol = backend.tolerance if tolerance is None else float(tolerance)
     if cross_check != "off":
         closed, deviation, problem, active = _cross_check(variant, J, xi, x, lb, ub, tol)
-        scale = max(1.0, float(np.abs(closed).max()))
-        tol_abs = tol * scale
+        tol_abs = tol * max(1.0, _max_abs(closed))
         if deviation > tol_abs and tolerance is None:
-            # Any backward-stable solver may be off by ~cond(P)·ε relative: never ask for less
-            # (evaluated only when needed, off the common path).
-            tol_abs = scale * max(tol, 10.0 * np.finfo(float).eps * variant.condition_bound(J))
+            tol_abs = _conditioning_floor(variant, J, closed, tol)
         if deviation > tol_abs or problem:
-            err = CrossCheckError(deviation, tol_abs, backend.name, problem)
-            if cross_check == "raise":
-                raise err
-            warnings.warn(str(err), CrossCheckWarning, stacklevel=2)
+            report_cross_check(CrossCheckError(deviation, tol_abs, backend.name, problem),
+                               cross_check)
     else:
         tol_abs = float("nan")
         active = _active_mask(x, lb, ub, tol)
+    r = J.dot(x) - xi
     return Solution(
         qdot=x,
         closed_form=closed,
         deviation=deviation,
         tolerance=tol_abs,
         active=active,
-        residual=_norm(J @ x - xi),
+        residual=math.sqrt(r.dot(r)),
         solver=backend.name,
         solve_time=result.solve_time,
         lb=lb,
@@ -184,9 +215,160 @@ def solve(
     )
 
 
-def _norm(r: np.ndarray) -> float:
-    """Euclidean norm (cheaper than np.linalg.norm on short vectors)."""
-    return math.sqrt(float(r @ r))
+def solve_qp(J: np.ndarray, xi: np.ndarray, variant: Variant, backend: Backend,
+             lb: np.ndarray | None, ub: np.ndarray | None,
+             limits: JointLimits | None = None) -> BackendResult:
+    """The variant's QP with the box, through the backend, unchecked (inputs as in
+    :func:`checked_solve`); a solver failure on an infeasible equality-constrained problem
+    becomes :class:`~qprr.errors.InfeasibleError`."""
+    qp = variant.qp(J, xi)
+    box = lb is not None and (limits is None or limits.bounded)
+    try:
+        return backend.solve_trusted(qp.P, qp.q, qp.A, qp.b, lb if box else None,
+                                     ub if box else None)
+    except SolverError:
+        if qp.A is not None and lb is not None and not _feasible(J, xi, lb, ub):
+            raise _infeasible(J, xi, lb, ub, limits) from None
+        raise
+
+
+def report_cross_check(err: CrossCheckError, cross_check: str) -> None:
+    """Raise ``err`` (policy ``"raise"``) or warn with its message (``"warn"``)."""
+    if cross_check == "raise":
+        raise err
+    warnings.warn(str(err), CrossCheckWarning, stacklevel=4)
+
+
+def _conditioning_floor(variant: Variant, J: np.ndarray, closed: np.ndarray,
+                        tol: float) -> float:
+    """The cross-check tolerance raised to 10·ε·cond(P): any backward-stable solver may be off
+    by ~cond(P)·ε relative, so never ask for less (evaluated only when the base check fails,
+    off the common path)."""
+    scale = max(1.0, _max_abs(closed))
+    return scale * max(tol, 10.0 * np.finfo(float).eps * variant.condition_bound(J))
+
+
+def cross_check_batch(
+    variant: Variant,
+    J: np.ndarray,
+    xi: np.ndarray,
+    x: np.ndarray,
+    lb: np.ndarray | None,
+    ub: np.ndarray | None,
+    tol: float,
+    floor: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str], np.ndarray]:
+    """The cross-check of :func:`checked_solve` over a stack of K solved QPs.
+
+    Args:
+        variant: The variant all K were solved with.
+        J, xi, x: Jacobians (K×m×n), twists (K×m) and QP answers (K×n).
+        lb, ub: Their boxes (K×n each), or None.
+        tol: Relative tolerance (the backend's, or the one the caller chose).
+        floor: Raise a failing row's tolerance to 10·ε·cond(P) (as :func:`checked_solve`
+            does when no tolerance was given).
+
+    Returns:
+        ``(closed_form, deviation, tolerance, problems, active)`` with one row (or entry) per
+        QP, each what :func:`checked_solve` computes for it: the rows without an active bound
+        are compared with one batched closed form (:meth:`Variant.closed_form_batch`), the
+        others, and any row whose deviation exceeds its tolerance, by the one-problem check.
+    """
+    K, n = x.shape
+    closed = np.empty((K, n))
+    deviation = np.empty(K)
+    active = np.zeros((K, n), dtype=bool)
+    problems = [""] * K
+    scale = tol * np.maximum(1.0, np.abs(x).max(axis=1))
+    if lb is None or ub is None:
+        free = np.ones(K, dtype=bool)
+    else:
+        free = np.minimum((x - lb).min(axis=1), (ub - x).min(axis=1)) > scale
+    rows = np.flatnonzero(free)
+    if rows.size:
+        ref = variant.closed_form_batch(J[rows], xi[rows])
+        diff = x[rows] - ref
+        for i, k in enumerate(rows):
+            if not variant.strictly_convex(J[k]):
+                diff[i] = J[k] @ diff[i]  # the minimizer is unique only in task space
+        closed[rows] = ref
+        deviation[rows] = np.abs(diff).max(axis=1)
+        free[rows] = deviation[rows] <= scale[rows]  # beyond that, the one-problem check
+    if lb is not None and ub is not None and not variant.equality_constrained \
+            and getattr(variant, "W", None) is None:
+        # Rows with active bounds, grouped by active set: the first round of _cross_check's
+        # certification (free-joint closed form, bounds, multiplier signs), batched. A row that
+        # does not pass it at once goes to the one-problem check below, which iterates.
+        free |= _certify_active_rows(variant, J, xi, x, lb, ub, tol, scale, ~free, closed,
+                                     deviation, active)
+    for k in np.flatnonzero(~free):
+        closed[k], deviation[k], problems[k], active[k] = _cross_check(
+            variant, J[k], xi[k], x[k], None if lb is None else lb[k],
+            None if ub is None else ub[k], tol)
+    tolerance = tol * np.maximum(1.0, np.abs(closed).max(axis=1))
+    if floor:
+        for k in np.flatnonzero(deviation > tolerance):
+            tolerance[k] = _conditioning_floor(variant, J[k], closed[k], tol)
+    return closed, deviation, tolerance, problems, active
+
+
+def _certify_active_rows(
+    variant: Variant,
+    J: np.ndarray,
+    xi: np.ndarray,
+    x: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    tol: float,
+    scale: np.ndarray,
+    rows: np.ndarray,
+    closed: np.ndarray,
+    deviation: np.ndarray,
+    active: np.ndarray,
+) -> np.ndarray:
+    """For the rows (mask) of a stack, the active set the QP put each at, certified in one
+    round as in :func:`_cross_check` (for a variant with W = I and no equality rows): the
+    free-joint closed form with the active joints at their bounds must keep the free joints
+    within theirs, and the gradient must point out of every active bound. Fills closed,
+    deviation and active of the rows that pass, and returns their mask."""
+    ok = np.zeros(len(x), dtype=bool)
+    idx = np.flatnonzero(rows)
+    if not idx.size:
+        return ok
+    s = scale[idx, None]
+    at_upper = x[idx] >= ub[idx] - s
+    at_lower = (x[idx] <= lb[idx] + s) & ~at_upper
+    act = at_upper | at_lower
+    patterns, group = np.unique(act, axis=0, return_inverse=True)
+    ref = np.empty((len(idx), x.shape[1]))
+    for p, pattern in enumerate(patterns):
+        members = np.flatnonzero(group.reshape(-1) == p)
+        k = idx[members]
+        fixed = np.where(at_upper[members], ub[k], lb[k])[:, pattern]  # x_B at its bounds
+        xi_free = xi[k] - np.einsum("kij,kj->ki", J[k][:, :, pattern], fixed)
+        ref[members[:, None], ~pattern] = variant.closed_form_batch(J[k][:, :, ~pattern],
+                                                                    xi_free)
+        ref[members[:, None], pattern] = fixed
+    slack = 1e-3 * s
+    out_of_bounds = ((ref > ub[idx] + slack) | (ref < lb[idx] - slack)) & ~act
+    g = variant.gradient_batch(J[idx], xi[idx], ref)
+    g_slack = tol * np.maximum(1.0, np.abs(g).max(axis=1, keepdims=True))
+    wrong = (at_lower & (g < -g_slack)) | (at_upper & (g > g_slack))
+    passed = ~(out_of_bounds | wrong).any(axis=1)
+    for i in np.flatnonzero(passed):
+        if not variant.strictly_convex(J[idx[i]]):
+            passed[i] = False  # the task-space deviation: leave it to the one-problem check
+    k = idx[passed]
+    closed[k] = ref[passed]
+    deviation[k] = np.abs(x[k] - ref[passed]).max(axis=1)
+    active[k] = act[passed]
+    ok[k] = True
+    return ok
+
+
+def _max_abs(v: np.ndarray) -> float:
+    """‖v‖∞ of a short finite vector (cheaper than np.abs(v).max() at n ≤ 10)."""
+    return float(max(map(abs, v.tolist()))) if v.size else 0.0
 
 
 def _active_mask(x: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None,
@@ -194,7 +376,7 @@ def _active_mask(x: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None,
     """Joints within tol·max(1, ‖x‖∞) of a bound."""
     if lb is None or ub is None:
         return np.zeros(x.size, dtype=bool)
-    scale = tol * max(1.0, float(np.abs(x).max()))
+    scale = tol * max(1.0, _max_abs(x))
     return (x <= lb + scale) | (x >= ub - scale)
 
 
@@ -220,19 +402,20 @@ def _cross_check(
     if lb is None or ub is None:
         ref = variant.closed_form(J, xi)
         return ref, _deviation(variant, J, x, ref), "", np.zeros(n, dtype=bool)
-    scale = tol * max(1.0, float(np.abs(x).max()))
-    at_upper = x >= ub - scale  # never true for an infinite bound
-    at_lower = x <= lb + scale
-    if not (at_upper.any() or at_lower.any()):
+    scale = tol * max(1.0, _max_abs(x))
+    if (x - lb).min() > scale and (ub - x).min() > scale:  # an infinite bound is never close
         # The common case: no bound active. Compare with the closed form, which must then
-        # satisfy the bounds itself (else the QP missed an active bound).
+        # satisfy the bounds itself (else the QP missed an active bound). Within `scale` of x,
+        # which lies farther than `scale` inside every bound, it does: test only beyond that.
         ref = variant.closed_form(J, xi)
-        slack = 1e-3 * scale
+        deviation = _deviation(variant, J, x, ref)
         problem = ""
-        if (ref > ub + slack).any() or (ref < lb - slack).any():
+        slack = 1e-3 * scale
+        if deviation > scale and ((ref > ub + slack).any() or (ref < lb - slack).any()):
             problem = "the QP reports no active bound but the closed form violates one"
-        return ref, _deviation(variant, J, x, ref), problem, at_upper
-    at_lower &= ~at_upper
+        return ref, deviation, problem, np.zeros(n, dtype=bool)
+    at_upper = x >= ub - scale
+    at_lower = (x <= lb + scale) & ~at_upper
     problem = ""
     for _ in range(2 * n + 1):
         active = at_lower | at_upper
@@ -265,7 +448,7 @@ def _deviation(variant: Variant, J: np.ndarray, x: np.ndarray, ref: np.ndarray) 
     diff = x - ref
     if not variant.strictly_convex(J):
         diff = J @ diff  # the minimizer is unique only in task space
-    return float(np.abs(diff).max())
+    return _max_abs(diff)
 
 
 def _wrong_multipliers(
