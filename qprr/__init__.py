@@ -33,6 +33,7 @@ from qprr.paths import (
 from qprr.resolved_rate import resolved_rate
 from qprr.robot import Robot, available_models
 from qprr.solve import Solution, solve
+from qprr.stepper import Solutions, Stepper
 from qprr.timing import time_scaling
 from qprr.track import SimulationError, TrackingLog, track
 from qprr.trajectory import JointReference, JointSpline, JointTrajectory
@@ -88,7 +89,9 @@ __all__ = [
     "SimulationError",
     "SingularJacobianError",
     "Solution",
+    "Solutions",
     "SolverError",
+    "Stepper",
     "StraightLine",
     "TrackingLog",
     "Variant",
