@@ -17,6 +17,7 @@ Paths: :class:`StraightLine` (screw or decoupled), :class:`Circle`, :class:`Func
 
 from __future__ import annotations
 
+import bisect
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
@@ -465,6 +466,7 @@ class PiecewisePath(Path):
                     "StraightLine(prev.pose(prev.duration), ...) or Circle.from_start(...).")
         self.segments: tuple[Path, ...] = tuple(segments)
         self.starts = starts
+        self._start_list = starts.tolist()
         self.duration = float(np.sum(durations))
 
     @property
@@ -475,8 +477,7 @@ class PiecewisePath(Path):
     def locate(self, t: float) -> tuple[int, float]:
         """(segment index i, local time t − T_i clamped to [0, duration_i]) for time t."""
         tc = self._time(t)
-        i = int(np.clip(np.searchsorted(self.starts, tc, side="right") - 1,
-                        0, len(self.segments) - 1))
+        i = min(max(bisect.bisect_right(self._start_list, tc) - 1, 0), len(self.segments) - 1)
         seg = self.segments[i]
         return i, min(max(tc - float(self.starts[i]), 0.0), seg.duration)
 

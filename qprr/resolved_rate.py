@@ -25,7 +25,8 @@ from qprr.errors import InputError, QprrError, SolverError
 from qprr.lie import check_positive, inverse, log, pose_error
 from qprr.limits import JointLimits
 from qprr.robot import Robot
-from qprr.solve import Solution, solve
+from qprr.solve import Solution
+from qprr.stepper import Stepper
 from qprr.trajectory import JointTrajectory
 from qprr.variants import Variant
 
@@ -125,24 +126,41 @@ def _error_twist(g: np.ndarray, g_des: np.ndarray, frame: str) -> np.ndarray:
 
 
 class RateField:
-    """θ̇ = f(t, θ) = J^†(θ)(ξ(t) + K·e(θ, t)), one checked QP per evaluation."""
+    """θ̇ = f(t, θ) = J^†(θ)(ξ(t) + K·e(θ, t)), one checked QP per evaluation (through a
+    :class:`~qprr.stepper.Stepper`, which keeps the solver model and Jacobian buffer)."""
 
     def __init__(self, robot: Robot, ref: _Reference, variant: Variant, frame: str,
                  limits: JointLimits | None, gain: float, backend: Backend, cross_check: str):
         self.robot, self.ref, self.variant, self.frame = robot, ref, variant, frame
         self.limits, self.gain, self.backend, self.cross_check = limits, gain, backend, cross_check
+        self.stepper = Stepper(robot, variant, limits=limits, frame=frame, solver=backend,
+                               cross_check=cross_check)
+
+    def twist(self, t: float, q: np.ndarray, k: int, xi: np.ndarray | None = None) -> np.ndarray:
+        """ξ(t) (segment k's, unless given) plus the closed-loop term K·e(θ, t)."""
+        if xi is None:
+            xi = self.ref.twist(t, k)
+        if self.gain:
+            xi = xi + self.gain * _error_twist(self.robot.fk(q), self._desired(t, k),
+                                               self.frame)
+        return xi
+
+    def _desired(self, t: float, k: int) -> np.ndarray:
+        """g*(t): the sampled pose when t is the sample time t_k, else the reference's."""
+        ref = self.ref
+        return ref.poses[k] if k < len(ref.t) and t == ref.t[k] else ref.pose(t)
 
     def __call__(self, t: float, q: np.ndarray, dt: float, k: int,
                  xi: np.ndarray | None = None) -> Solution:
         """The checked solve at time t in segment k, configuration q, step dt (twist ξ given,
         or that of the reference)."""
-        g, J = self.robot.fk_jacobian(q, self.frame)
+        J = self.stepper.jacobian(q)
         if xi is None:
             xi = self.ref.twist(t, k)
         if self.gain:
-            xi = xi + self.gain * _error_twist(g, self.ref.pose(t), self.frame)
-        return solve(J, xi, self.variant, limits=self.limits, q=q, dt=dt, solver=self.backend,
-                     cross_check=self.cross_check)
+            xi = xi + self.gain * _error_twist(self.stepper.pose(), self._desired(t, k),
+                                               self.frame)
+        return self.stepper.solve(J, xi, q, dt)
 
 
 def resolved_rate(
@@ -335,18 +353,27 @@ def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
 
 def _node_rates(field: RateField, ref: _Reference, qs: list[np.ndarray],
                 diags: list) -> QprrError | None:
-    """Replace each sample's rate by J^†(θ_k) ξ(t_k) with the node twist (in batch, after the
-    loop); the integration itself used the segment twists."""
+    """Replace each sample's rate by J^†(θ_k) ξ(t_k) with the node twist, in one batch after
+    the loop (:meth:`~qprr.stepper.Stepper.rates_at`, the cross-checks done together); the
+    integration itself used the segment twists."""
     t = ref.t
-    for k, qk in enumerate(qs):
-        h = t[k + 1] - t[k] if k + 1 < len(t) else t[-1] - t[-2]
-        try:
-            s = field(t[k], qk, h, min(k, len(t) - 2), ref.node_twists[k])
-        except QprrError as err:
-            return err
+    K = len(qs)
+    steps = np.diff(t)
+    h = np.append(steps, steps[-1])[:K]
+    xi = np.array([field.twist(t[k], qk, min(k, len(t) - 2), ref.node_twists[k])
+                   for k, qk in enumerate(qs)])
+    try:
+        sols = field.stepper.rates_at(np.array(qs), xi, h)
+    except QprrError as err:
+        sols, error = err.partial, err
+    else:
+        error = None
+    n_active = sols.n_active
+    for k in range(len(sols)):
         _, dev, n_act, st = diags[k]
-        diags[k] = (s.qdot, max(dev, s.deviation), max(n_act, s.n_active), st + s.solve_time)
-    return None
+        diags[k] = (sols.qdot[k], max(dev, float(sols.deviation[k])),
+                    max(n_act, int(n_active[k])), st + float(sols.solve_time[k]))
+    return error
 
 
 def assemble_trajectory(robot: Robot, ref: _Reference, qs: list[np.ndarray], diags: list,
@@ -363,7 +390,7 @@ def assemble_trajectory(robot: Robot, ref: _Reference, qs: list[np.ndarray], dia
         qdot[k], dev[k], n_act[k], st[k] = qd, d, a, tm
     t = ref.t[:N]
     poses = np.empty((N, 4, 4))
-    desired = np.array([ref.pose(tk) for tk in t]).reshape(N, 4, 4)
+    desired = np.array(ref.poses[:N], dtype=np.float64).reshape(N, 4, 4)  # g*(t_k) as sampled
     pos_err = np.empty(N)
     rot_err = np.empty(N)
     sigma = np.empty(N)

@@ -190,7 +190,11 @@ class TimeScaling:
         """The profile's name."""
         return self.profile.name
 
-    def _tau(self, t: float | np.ndarray) -> np.ndarray:
+    def _tau(self, t: float | np.ndarray) -> float | np.ndarray:
+        if type(t) is float:  # the common call, one time: plain floats are ~10× cheaper
+            if not math.isfinite(t):
+                raise InputError("t", "contains NaN or inf; pass finite times.")
+            return min(max(t / self.duration, 0.0), 1.0)
         a = np.asarray(t, dtype=np.float64)
         if not np.all(np.isfinite(a)):
             raise InputError("t", "contains NaN or inf; pass finite times.")
