@@ -5,8 +5,23 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import HealthCheck, settings
 
+import qprr
 from qprr import lie
 from qprr.backends import EXACT_BACKENDS
+
+_ROBOTS: dict[str, qprr.Robot] = {}
+
+
+def robot(name: str) -> qprr.Robot:
+    """The shipped model ``name``, loaded once per test session."""
+    if name not in _ROBOTS:
+        _ROBOTS[name] = qprr.Robot.load(name)
+    return _ROBOTS[name]
+
+
+def tol_for(backend: str) -> float:
+    """The cross-check tolerance of a backend: 1e-8 exact (daqp, quadprog), 1e-6 iterative."""
+    return 1e-8 if backend in EXACT_BACKENDS else 1e-6
 
 
 def rot(axis: tuple[float, float, float], angle: float) -> np.ndarray:

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.optimize
-from helpers import examples, hsettings
+from helpers import examples, hsettings, robot, tol_for
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -25,21 +25,12 @@ ITERATIVE = [b for b in BACKENDS if b not in EXACT_BACKENDS]
 SHAPES = [(6, 7), (3, 5), (6, 6), (6, 3)]
 KINDS = ["moore_penrose", "weighted", "damped", "damped_weighted"]
 
-_ROBOTS: dict[str, qprr.Robot] = {}
-
-
-def robot(name: str) -> qprr.Robot:
-    if name not in _ROBOTS:
-        _ROBOTS[name] = qprr.Robot.load(name)
-    return _ROBOTS[name]
 
 
 
 
 
 
-def tol_for(backend: str) -> float:
-    return 1e-8 if backend in EXACT_BACKENDS else 1e-6
 
 
 # --- random problems ----------------------------------------------------------------------

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.linalg
+from helpers import robot
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -29,15 +30,6 @@ SETTINGS = settings(
     database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
-
-_CACHE: dict[str, qprr.Robot] = {}
-
-
-def robot(name: str) -> qprr.Robot:
-    if name not in _CACHE:
-        _CACHE[name] = qprr.Robot.load(name)
-    return _CACHE[name]
-
 
 # --- independent SE(3) helpers ------------------------------------------------------------
 

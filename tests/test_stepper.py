@@ -16,7 +16,7 @@ import warnings
 
 import numpy as np
 import pytest
-from helpers import hsettings, pose, rot
+from helpers import hsettings, pose, robot, rot, tol_for
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -35,17 +35,8 @@ INSTALLED = qprr.installed_backends()
 BACKENDS = [b for b in ("daqp", "proxqp", "osqp", "quadprog") if b in INSTALLED]
 KINDS = ["moore_penrose", "damped", "weighted", "damped_weighted"]
 
-_ROBOTS: dict[str, qprr.Robot] = {}
 
 
-def robot(name: str) -> qprr.Robot:
-    if name not in _ROBOTS:
-        _ROBOTS[name] = qprr.Robot.load(name)
-    return _ROBOTS[name]
-
-
-def tol_for(backend: str) -> float:
-    return 1e-8 if backend in EXACT_BACKENDS else 1e-6
 
 
 def spd(n: int, seed: int = 3) -> np.ndarray:

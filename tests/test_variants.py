@@ -15,12 +15,11 @@ import numpy as np
 import pytest
 import scipy.linalg
 import scipy.optimize
-from helpers import examples, hsettings
+from helpers import examples, hsettings, robot, tol_for
 from hypothesis import given
 from hypothesis import strategies as st
 
 import qprr
-from qprr.backends import EXACT_BACKENDS
 
 BACKENDS = qprr.installed_backends()
 SHAPES = [(6, 7), (3, 5), (6, 6), (6, 3)]  # fat, fat, square, tall
@@ -38,8 +37,6 @@ KINDS = [
 
 
 
-def tol_for(backend: str) -> float:
-    return 1e-8 if backend in EXACT_BACKENDS else 1e-6
 
 
 # --- random problems ----------------------------------------------------------------------
@@ -498,9 +495,7 @@ SINGULAR_CONFIGURATIONS = {
 @pytest.mark.parametrize("case", SINGULAR_CONFIGURATIONS)
 def test_robot_singularities(case):
     name, q = SINGULAR_CONFIGURATIONS[case]
-    if name not in _ROBOTS:
-        _ROBOTS[name] = qprr.Robot.load(name)
-    J = _ROBOTS[name].jacobian(np.array(q))
+    J = robot(name).jacobian(np.array(q))
     xi = np.array([0.1, -0.05, 0.02, 0.1, 0.0, -0.1])
     for v in (qprr.MoorePenrose(), qprr.Weighted(W=np.linspace(1.0, 2.0, J.shape[1]))):
         with pytest.raises(qprr.SingularJacobianError) as info:
@@ -512,17 +507,12 @@ def test_robot_singularities(case):
 
 # --- the robots' Jacobians through every variant and backend ------------------------------
 
-_ROBOTS: dict[str, qprr.Robot] = {}
-
-
 def robot_cases() -> list[tuple[str, int]]:
     return [(name, k) for name in ("panda", "ur5e", "planar3r") for k in range(3)]
 
 
 def robot_problem(name: str, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    if name not in _ROBOTS:
-        _ROBOTS[name] = qprr.Robot.load(name)
-    r = _ROBOTS[name]
+    r = robot(name)
     rng = np.random.default_rng(100 + k)
     q = r.home if k == 0 else r.random_configuration(rng, margin=0.1)
     J = r.jacobian(q)
@@ -709,10 +699,8 @@ ROBOT_REGRESSIONS = {
 @pytest.mark.parametrize("name", ROBOT_REGRESSIONS)
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_robot_regression_configurations(backend, name):
-    if name not in _ROBOTS:
-        _ROBOTS[name] = qprr.Robot.load(name)
     q, xi = (np.array(a) for a in ROBOT_REGRESSIONS[name])
-    J = _ROBOTS[name].jacobian(q)
+    J = robot(name).jacobian(q)
     assert np.linalg.cond(J) < 500
     W = np.diag(np.linspace(1.0, 3.0, J.shape[1]))
     for v, ref in ((qprr.MoorePenrose(), ref_moore_penrose(J, xi)),
