@@ -262,8 +262,11 @@ def cross_check_batch(
 
     Args:
         variant: The variant all K were solved with.
-        J, xi, x: Jacobians (K×m×n), twists (K×m) and QP answers (K×n).
-        lb, ub: Their boxes (K×n each), or None.
+        J: Jacobians (K×m×n), body or spatial.
+        xi: Twists (K×m) in the same frame.
+        x: QP answers (K×n).
+        lb: Lower bounds of the boxes (K×n), or None.
+        ub: Upper bounds (K×n), or None.
         tol: Relative tolerance (the backend's, or the one the caller chose).
         floor: Raise a failing row's tolerance to 10·ε·cond(P) (as :func:`checked_solve`
             does when no tolerance was given).
