@@ -1,17 +1,20 @@
-"""Benchmark: time per resolved-rate step, QP (qprr.solve) vs numpy's closed form.
+"""Benchmark: time per resolved-rate step, qprr's QP steps against numpy's closed form.
 
-Run from the repository root: ``python docs/examples/bench_step.py``. One Euler step on the
-Panda with Damped(ρ) and JointLimits.from_robot (position and velocity limits):
+Run from the repository root: ``python docs/examples/bench_step.py``. 100 Euler steps
+θ_{k+1} = θ_k + Δt θ̇_k on the Panda with Damped(ρ) and JointLimits.from_robot (position and
+velocity limits), every loop from the same start with the same waypoint twists:
 
-* qprr: the Jacobian (``robot.fk_jacobian``), ``qprr.solve`` with daqp (the QP, its bounds and
-  the cross-check against the closed form), and the Euler update;
-* numpy: the same Jacobian, θ̇ = Jᵀ solve(JJᵀ + ρ²I, ξ), ``np.clip`` to the same bounds
-  max(−q̇_max, γ(q_min − θ)/Δt) ≤ θ̇ ≤ min(q̇_max, γ(q_max − θ)/Δt), and the Euler update (no QP).
+* ``Stepper.run``: the Jacobian (``robot.jacobian_into``), the QP with the limits as bounds
+  (daqp, its model kept between steps), the Euler update; the 100 cross-checks against the
+  closed form done together at the end;
+* ``Stepper.step``: the same, each step checked at once;
+* ``qprr.solve``: a loop over the one-shot API (which validates all its inputs every call);
+* numpy: the same Jacobian, θ̇ = Jᵀ solve(JJᵀ + ρ²I, ξ), optionally ``np.clip`` to the same
+  bounds max(−q̇_max, γ(q_min − θ)/Δt) ≤ θ̇ ≤ min(q̇_max, γ(q_max − θ)/Δt), and the update.
 
-Both loops run in the same process on the same waypoint twists from the same start, in
-alternating repetitions; the medians over all steps are printed with their ratio, together with
-a breakdown (the Jacobian alone, the QP without the cross-check, the persistent fast-path daqp
-model). It writes docs/figures/bench_step.png. Timings depend on the machine.
+Loops alternate; each run of 100 steps is timed whole, and the median over the runs of the time
+per step is printed with its ratio to numpy's. It writes docs/figures/bench_step.png. Timings
+depend on the machine.
 """
 
 import platform
@@ -42,82 +45,83 @@ limits = qprr.JointLimits.from_robot(robot)
 assert limits.qdot_max is not None
 q_min, q_max, qd_max, gamma = limits.q_min, limits.q_max, limits.qdot_max, limits.gain
 damping = RHO**2 * np.eye(6)
+stepper = qprr.Stepper(robot, variant, dt, limits=limits)  # daqp, its model kept
+backend = qprr.fast_backend("daqp")
+J = np.empty((6, robot.n))
 
 
-def qprr_loop(solver: object, cross_check: str = "raise") -> tuple[np.ndarray, np.ndarray]:
-    """Euler resolved rate with qprr.solve; returns (per-step seconds, final θ)."""
-    q = q0.copy()
-    times = np.empty(len(xi))
+def stepper_run() -> np.ndarray:
+    return stepper.run(q0, xi)[0][-1]
+
+
+def stepper_step() -> np.ndarray:
+    q = q0
     for k in range(len(xi)):
-        start = time.perf_counter()
-        _, J = robot.fk_jacobian(q, "body")
-        sol = qprr.solve(J, xi[k], variant, limits=limits, q=q, dt=dt, solver=solver,
-                         cross_check=cross_check)
+        q, _ = stepper.step(q, xi[k])
+    return q
+
+
+def solve_loop() -> np.ndarray:
+    q = q0
+    for k in range(len(xi)):
+        robot.jacobian_into(q, J)
+        sol = qprr.solve(J, xi[k], variant, limits=limits, q=q, dt=dt, solver=backend)
         q = q + dt * sol.qdot
-        times[k] = time.perf_counter() - start
-    return times, q
+    return q
 
 
-def numpy_loop() -> tuple[np.ndarray, np.ndarray]:
-    """The same loop with the closed form Jᵀ(JJᵀ + ρ²I)⁻¹ξ clipped to the same bounds."""
-    q = q0.copy()
-    times = np.empty(len(xi))
+def numpy_loop(clip: bool) -> np.ndarray:
+    q = q0
     for k in range(len(xi)):
-        start = time.perf_counter()
-        _, J = robot.fk_jacobian(q, "body")
-        lb = np.maximum(-qd_max, gamma * (q_min - q) / dt)
-        ub = np.minimum(qd_max, gamma * (q_max - q) / dt)
-        qdot = np.clip(J.T @ np.linalg.solve(J @ J.T + damping, xi[k]), lb, ub)
+        robot.jacobian_into(q, J)
+        qdot = J.T @ np.linalg.solve(J @ J.T + damping, xi[k])
+        if clip:
+            lb = np.maximum(-qd_max, gamma * (q_min - q) / dt)
+            ub = np.minimum(qd_max, gamma * (q_max - q) / dt)
+            qdot = np.clip(qdot, lb, ub)
         q = q + dt * qdot
-        times[k] = time.perf_counter() - start
-    return times, q
+    return q
 
 
-def jacobian_loop() -> tuple[np.ndarray, np.ndarray]:
-    """The Jacobian alone, along the numpy loop's path (the floor of both)."""
-    q = q0.copy()
-    times = np.empty(len(xi))
-    for k in range(len(xi)):
-        start = time.perf_counter()
-        _, J = robot.fk_jacobian(q, "body")
-        times[k] = time.perf_counter() - start
-        q = q + dt * (J.T @ np.linalg.solve(J @ J.T + damping, xi[k]))
-    return times, q
+def jacobian_loop() -> np.ndarray:
+    for _ in range(len(xi)):
+        robot.jacobian_into(q0, J)
+    return q0
 
 
 loops = {
-    "qprr.solve, daqp": lambda: qprr_loop("daqp"),
-    "numpy closed form + clip": numpy_loop,
-    "qprr.solve, daqp, no cross-check": lambda: qprr_loop("daqp", cross_check="off"),
-    "qprr.solve, FastBackend('daqp')": lambda: qprr_loop(qprr.FastBackend("daqp")),
+    "Stepper.run": stepper_run,
+    "Stepper.step": stepper_step,
+    "qprr.solve": solve_loop,
+    "numpy closed form + clip": lambda: numpy_loop(True),
+    "numpy closed form": lambda: numpy_loop(False),
     "Jacobian only": jacobian_loop,
 }
-samples: dict[str, list[np.ndarray]] = {name: [] for name in loops}
+per_step: dict[str, list[float]] = {name: [] for name in loops}
 finals: dict[str, np.ndarray] = {}
 for loop in loops.values():  # warm-up (imports, first solver calls)
     loop()
 for _ in range(REPEATS):  # alternate the loops so that drifts of the machine hit all alike
     for name, loop in loops.items():
-        times, finals[name] = loop()
-        samples[name].append(times)
+        start = time.perf_counter()
+        finals[name] = loop()
+        per_step[name].append((time.perf_counter() - start) / len(xi))
 
-medians = {name: 1e6 * float(np.median(np.concatenate(t))) for name, t in samples.items()}
-steps = len(xi) * REPEATS
-print(f"Panda, Euler, Damped(ρ = {RHO}) + JointLimits.from_robot, {steps} steps per loop "
-      f"(Python {platform.python_version()}, {platform.machine()})")
-print(f"{'loop':<34} {'median [µs/step]':>16} {'p90':>8}")
-for name, t in samples.items():
-    p90 = 1e6 * float(np.percentile(np.concatenate(t), 90))
-    print(f"{name:<34} {medians[name]:16.1f} {p90:8.1f}")
-ratio = medians["qprr.solve, daqp"] / medians["numpy closed form + clip"]
-print(f"ratio qprr.solve (daqp) / numpy closed form: {ratio:.1f}×")
-q, active = q0.copy(), 0  # how often a bound was active (where clip and QP differ)
-for k in range(len(xi)):
-    sol = qprr.solve(robot.jacobian(q), xi[k], variant, limits=limits, q=q, dt=dt)
-    active += sol.n_active > 0
-    q = q + dt * sol.qdot
-print(f"steps with an active bound: {active} of {len(xi)}; max |θ_qprr − θ_numpy| at the end "
-      f"= {np.abs(finals['qprr.solve, daqp'] - finals['numpy closed form + clip']).max():.1e} rad")
+medians = {name: 1e6 * float(np.median(t)) for name, t in per_step.items()}
+print(f"Panda, Euler, Damped(ρ = {RHO}) + JointLimits.from_robot, {len(xi)} steps per run, "
+      f"{REPEATS} runs per loop (Python {platform.python_version()}, {platform.machine()})")
+print(f"{'loop':<26} {'median [µs/step]':>16} {'p90':>8}")
+for name, t in per_step.items():
+    p90 = 1e6 * float(np.percentile(t, 90))
+    print(f"{name:<26} {medians[name]:16.1f} {p90:8.1f}")
+base = medians["numpy closed form"]
+for name in ("Stepper.run", "Stepper.step", "qprr.solve"):
+    print(f"ratio {name} / numpy closed form: {medians[name] / base:.1f}×")
+_, sols = stepper.run(q0, xi)
+gap = np.abs(finals["Stepper.run"] - finals["numpy closed form"]).max()
+print(f"steps with an active bound: {int(np.count_nonzero(sols.n_active))} of {len(xi)}; "
+      f"max deviation from the closed form {sols.deviation.max():.1e} rad/s; "
+      f"max |θ_qprr − θ_numpy| at the end = {gap:.1e} rad")
 
 fig = Figure(figsize=(7.5, 3.2))
 ax = fig.subplots()
@@ -127,8 +131,8 @@ bars = ax.barh(names, [medians[n] for n in names],
                       for n in names])
 ax.bar_label(bars, fmt="%.0f µs", padding=3, fontsize="small")
 ax.set_xlabel("median time per resolved-rate step [µs]")
-ax.set_title(f"Panda, Damped + limits: qprr.solve is {ratio:.1f}× the numpy closed form",
-             fontsize="medium")
+ax.set_title(f"Panda, Damped + limits: a qprr step (Stepper.run) is "
+             f"{medians['Stepper.run'] / base:.1f}× the numpy closed form", fontsize="medium")
 ax.set_xlim(0, 1.2 * max(medians.values()))
 ax.grid(True, axis="x", alpha=0.3)
 save_figure(fig, FIGURE)

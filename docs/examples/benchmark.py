@@ -4,13 +4,14 @@ Run from the repository root: ``python docs/examples/benchmark.py`` (about 30 s)
 same inputs for every method: the Panda (6×7) follows a 5 s path (``qprr.demo.demo_path``) at
 1 kHz with Damped(ρ = 0.05), position limits and velocity limits at 80 % of the peak rates of
 the unconstrained plan, so that bounds are active in part of the run. The path is planned once
-(Euler, dt = 1 ms); every method then takes a step from the same planned configurations θ_k
-with the same twists ξ_k:
+(Euler, dt = 1 ms), which gives the configurations θ_k and twists ξ_k every method then uses:
 
-(a) qprr step = Jacobian (``robot.fk_jacobian``) + ``qprr.solve`` (QP, bounds, cross-check
-    against the closed form) + Euler update, with the fast path ``qprr.fast_backend("daqp")``
-    and with daqp through qpsolvers, against the same step with numpy's closed form
-    Jᵀ(JJᵀ + ρ²I)⁻¹ξ (no QP, no limits: the practical lower bound);
+(a) the qprr step — Jacobian + QP with the limits as bounds + cross-check against the closed
+    form + Euler update — as ``qprr.Stepper.run`` (the checks of a block done together after
+    it), as ``Stepper.step`` (each step checked at once), and as a loop over ``qprr.solve``
+    (fast path and qpsolvers), against the same Euler step with numpy's closed form
+    Jᵀ(JJᵀ + ρ²I)⁻¹ξ (no QP, no limits, no check: the practical lower bound); all with the
+    Jacobian of ``robot.jacobian_into``;
 (b) the qprr step against ``mink.solve_ik`` with a FrameTask and a ConfigurationLimit (plus
     a VelocityLimit, as qprr has velocity limits) at the same damping (mink's ``damping`` is
     ρ²), daqp, target g(θ_k)·exp(ξ_k dt) so that mink's task is qprr's;
@@ -19,8 +20,10 @@ with the same twists ξ_k:
 (d) the 5 s trajectory planned (``qprr.resolved_rate``, Euler, dt = 1 ms) and tracked in
     MuJoCo (``qprr.track``), against real time.
 
-Methods alternate in blocks so that drifts of the machine hit all alike; the table gives
-medians per step. BLAS is pinned to one thread (unless OPENBLAS_NUM_THREADS is set): on a
+In (a) and (b) each method integrates its own θ over blocks of 250 steps, every block starting
+from the plan's θ at its first step; blocks are timed whole and methods alternate block by
+block, so that drifts of the machine hit all alike; the table gives the median over blocks of
+the time per step. BLAS is pinned to one thread (unless OPENBLAS_NUM_THREADS is set): on a
 busy 2-vCPU machine OpenBLAS' threads stalled 7×7 triangular solves for milliseconds. Writes
 docs/figures/benchmark.png.
 """
@@ -91,27 +94,56 @@ active_steps = int(np.count_nonzero(plan.n_active[:K]))
 targets = [mink.SE3.from_matrix(g @ qprr.lie.exp(x * DT)) for g, x in zip(poses, xi,
                                                                           strict=True)]
 
-# --- (a), (b): one step per method --------------------------------------------------------
+# --- (a), (b): one step per method, chained within blocks ---------------------------------
+# Each method integrates its own θ over a block of BLOCK steps, θ_{k+1} = θ_k + Δt θ̇_k, with
+# the planned ξ_k; every block starts from the planned θ at its first step, so that all methods
+# stay on the plan and meet its active bounds. A block is timed as a whole (Stepper.run checks
+# its steps together at the end of the block); the table gives the median over blocks of the
+# block time per step.
+J_buf = np.empty((6, robot.n))
 
 
-def numpy_step(k: int) -> np.ndarray:
-    _, J = robot.fk_jacobian(qs[k], "body")
-    qdot = J.T @ np.linalg.solve(J @ J.T + RHO**2 * eye6, xi[k])
-    return qs[k] + DT * qdot
+def numpy_block(b0: int, b1: int) -> np.ndarray:
+    q, out = qs[b0], np.empty((b1 - b0, robot.n))
+    for k in range(b0, b1):
+        robot.jacobian_into(q, J_buf)
+        q = q + DT * (J_buf.T @ np.linalg.solve(J_buf @ J_buf.T + RHO**2 * eye6, xi[k]))
+        out[k - b0] = q
+    return out
 
 
-def jacobian_step(k: int) -> np.ndarray:
-    robot.fk_jacobian(qs[k], "body")
-    return qs[k]
+def jacobian_block(b0: int, b1: int) -> np.ndarray:
+    for k in range(b0, b1):
+        robot.jacobian_into(qs[k], J_buf)
+    return qs[b0:b1]  # (no step taken)
 
 
-def qprr_step(solver: object, cross_check: str = "raise"):
-    def step(k: int) -> np.ndarray:
-        _, J = robot.fk_jacobian(qs[k], "body")
-        sol = qprr.solve(J, xi[k], variant, limits=limits, q=qs[k], dt=DT, solver=solver,
-                         cross_check=cross_check)
-        return qs[k] + DT * sol.qdot
-    return step
+def stepper_run_block(stepper: qprr.Stepper):
+    def block(b0: int, b1: int) -> np.ndarray:
+        return stepper.run(qs[b0], xi[b0:b1])[0][1:]
+    return block
+
+
+def stepper_step_block(stepper: qprr.Stepper):
+    def block(b0: int, b1: int) -> np.ndarray:
+        q, out = qs[b0], np.empty((b1 - b0, robot.n))
+        for k in range(b0, b1):
+            q = stepper.step(q, xi[k])[0]
+            out[k - b0] = q
+        return out
+    return block
+
+
+def solve_block(solver: object):
+    def block(b0: int, b1: int) -> np.ndarray:
+        q, out = qs[b0], np.empty((b1 - b0, robot.n))
+        for k in range(b0, b1):
+            robot.jacobian_into(q, J_buf)
+            sol = qprr.solve(J_buf, xi[k], variant, limits=limits, q=q, dt=DT, solver=solver)
+            q = q + DT * sol.qdot
+            out[k - b0] = q
+        return out
+    return block
 
 
 configuration = mink.Configuration(robot.model)
@@ -121,46 +153,56 @@ mink_limits = [mink.ConfigurationLimit(robot.model, gain=limits.gain),
                                                         strict=True)))]
 
 
-def mink_step(k: int) -> np.ndarray:
-    configuration.update(qs[k])
-    task.set_target(targets[k])
-    v = mink.solve_ik(configuration, [task], DT, "daqp", damping=RHO**2, limits=mink_limits)
-    return configuration.integrate(v, DT)
+def mink_block(b0: int, b1: int) -> np.ndarray:
+    q, out = qs[b0], np.empty((b1 - b0, robot.n))
+    for k in range(b0, b1):
+        configuration.update(q)
+        task.set_target(targets[k])
+        v = mink.solve_ik(configuration, [task], DT, "daqp", damping=RHO**2, limits=mink_limits)
+        q = configuration.integrate(v, DT)
+        out[k - b0] = q
+    return out
+
+
+def stepper(**kwargs: object) -> qprr.Stepper:
+    return qprr.Stepper(robot, variant, DT, limits=limits, **kwargs)
 
 
 steps = {
-    "Jacobian only": jacobian_step,
-    "numpy closed form": numpy_step,
-    "qprr, fast daqp": qprr_step(qprr.fast_backend("daqp")),
-    "qprr, fast daqp, no cross-check": qprr_step(qprr.fast_backend("daqp"), "off"),
-    "qprr, daqp via qpsolvers": qprr_step("daqp"),
-    "mink.solve_ik": mink_step,
+    "Jacobian only": jacobian_block,
+    "numpy closed form": numpy_block,
+    "Stepper.run": stepper_run_block(stepper()),
+    "Stepper.run, no cross-check": stepper_run_block(stepper(cross_check="off")),
+    "Stepper.step": stepper_step_block(stepper()),
+    "qprr.solve, fast daqp": solve_block(qprr.fast_backend("daqp")),
+    "qprr.solve, daqp via qpsolvers": solve_block("daqp"),
+    "mink.solve_ik": mink_block,
 }
-times = {name: np.empty((ROUNDS, K)) for name in steps}
+blocks = [(b0, min(K, b0 + BLOCK)) for b0 in range(0, K, BLOCK)]
+per_step = {name: np.empty((ROUNDS, len(blocks))) for name in steps}
 outputs: dict[str, np.ndarray] = {name: np.empty((K, robot.n)) for name in steps}
 for f in steps.values():  # warm-up
-    for k in range(20):
-        f(k)
+    f(0, 20)
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")  # mink warns on configurations at a limit (round-off)
     for r in range(ROUNDS):
-        for b0 in range(0, K, BLOCK):
+        for i, (b0, b1) in enumerate(blocks):
             names = list(steps)
-            names = names[r % len(names):] + names[:r % len(names)]
+            names = names[(r + i) % len(names):] + names[:(r + i) % len(names)]
             for name in names:
-                f, out, ts = steps[name], outputs[name], times[name][r]
-                for k in range(b0, min(K, b0 + BLOCK)):
-                    t0 = time.perf_counter()
-                    out[k] = f(k)
-                    ts[k] = time.perf_counter() - t0
+                t0 = time.perf_counter()
+                outputs[name][b0:b1] = steps[name](b0, b1)
+                per_step[name][r, i] = (time.perf_counter() - t0) / (b1 - b0)
+med = {name: 1e6 * float(np.median(ts)) for name, ts in per_step.items()}
+p90 = {name: 1e6 * float(np.percentile(ts, 90)) for name, ts in per_step.items()}
+first = np.array([b0 for b0, _ in blocks])  # the steps taken from the plan's θ_k itself
 inactive = plan.n_active[:K] == 0
-med = {name: 1e6 * float(np.median(ts)) for name, ts in times.items()}
-med_free = {name: 1e6 * float(np.median(ts[:, inactive])) for name, ts in times.items()}
-med_bound = {name: 1e6 * float(np.median(ts[:, ~inactive])) for name, ts in times.items()}
-dq = {}  # max |θ̇ − θ̇_qprr,fast| (numpy: only where no bound is active)
+dq = {}  # on those: max |θ̇ − θ̇ of Stepper.run| (same θ_k, same ξ_k)
 for name in steps:
-    diff = np.abs(outputs[name] - outputs["qprr, fast daqp"]).max(axis=1) / DT
-    dq[name] = float(diff[inactive].max() if name == "numpy closed form" else diff.max())
+    rows = first[inactive[first]] if name == "numpy closed form" else first
+    rate = (outputs[name][rows] - qs[rows]) / DT
+    run_rate = (outputs["Stepper.run"][rows] - qs[rows]) / DT
+    dq[name] = float(np.abs(rate - run_rate).max())
 
 # --- (c): qpsolvers path vs fast path, per backend ------------------------------------------
 
@@ -228,8 +270,7 @@ if Path("/proc/cpuinfo").exists():
         if line.startswith("model name"):
             cpu = line.split(":", 1)[1].strip()
             break
-fast, qps, npy, mk = (med["qprr, fast daqp"], med["qprr, daqp via qpsolvers"],
-                      med["numpy closed form"], med["mink.solve_ik"])
+run, npy, mk = med["Stepper.run"], med["numpy closed form"], med["mink.solve_ik"]
 lines = [
     f"Machine: {cpu}, {os.cpu_count()} CPUs, {platform.platform()}; Python "
     f"{platform.python_version()}, numpy {version('numpy')}, mujoco {version('mujoco')}, "
@@ -237,36 +278,41 @@ lines = [
     f"BLAS threads {os.environ['OPENBLAS_NUM_THREADS']}; load average "
     f"{os.getloadavg()[0]:.1f} at the end of the run.",
     "",
-    f"Panda 6×7, Damped(ρ = {RHO}), position + velocity limits; {K} steps of 1 ms, a bound "
-    f"active in {active_steps} ({100 * active_steps / K:.0f} %); {ROUNDS} passes, medians.",
+    f"Panda 6×7, Damped(ρ = {RHO}), position + velocity limits; {K} steps of 1 ms in "
+    f"{len(blocks)} blocks of {BLOCK}, a bound active in {active_steps} steps "
+    f"({100 * active_steps / K:.0f} %); {ROUNDS} passes; median and p90 over the blocks of the "
+    "block time per step.",
     "",
-    "| (a, b) one step: Jacobian + solve + Euler | median µs/step | no bound active | "
-    "bound active | ratio |",
-    "|---|---|---|---|---|",
+    "| (a, b) one step: Jacobian + solve (+ cross-check) + Euler | median µs/step | p90 | "
+    "ratio |",
+    "|---|---|---|---|",
 ]
 labels = {
-    "Jacobian only": "Jacobian only (`robot.fk_jacobian`)",
-    "numpy closed form": "numpy closed form (no QP, no limits)",
-    "qprr, fast daqp": "qprr step, fast path (`fast_backend('daqp')`)",
-    "qprr, fast daqp, no cross-check": "qprr step, fast path, `cross_check='off'`",
-    "qprr, daqp via qpsolvers": "qprr step, daqp via qpsolvers",
+    "Jacobian only": "Jacobian only (`robot.jacobian_into`)",
+    "numpy closed form": "numpy closed form (no QP, no limits, no check)",
+    "Stepper.run": "**qprr step**: `Stepper.run` (checks batched per block)",
+    "Stepper.run, no cross-check": "`Stepper.run`, `cross_check='off'`",
+    "Stepper.step": "`Stepper.step` (each step checked at once)",
+    "qprr.solve, fast daqp": "`qprr.solve` loop, `fast_backend('daqp')`",
+    "qprr.solve, daqp via qpsolvers": "`qprr.solve` loop, daqp via qpsolvers",
     "mink.solve_ik": "`mink.solve_ik` (FrameTask + ConfigurationLimit + VelocityLimit, daqp, "
                      "damping = ρ²)",
 }
 for name, label in labels.items():
     ratio = f"{med[name] / npy:.2f}× numpy"
-    if name == "mink.solve_ik":
-        ratio += f"; {mk / fast:.2f}× the fast qprr step, {mk / qps:.2f}× the qpsolvers one"
-    lines.append(f"| {label} | {med[name]:.1f} | {med_free[name]:.1f} | {med_bound[name]:.1f} | "
-                 f"{ratio} |")
+    if name != "Jacobian only":
+        ratio += f"; mink is {mk / med[name]:.2f}× this"
+    lines.append(f"| {label} | {med[name]:.1f} | {p90[name]:.1f} | {ratio} |")
 lines += [
     "",
-    f"Goals: qprr ≤ 2× numpy — {fast / npy:.2f}× (fast path), {qps / npy:.2f}× (qpsolvers); "
-    f"qprr ≥ 3× faster than mink — {mk / fast:.2f}× (fast path), {mk / qps:.2f}× (qpsolvers).",
-    f"Agreement: max |θ̇_numpy − θ̇_qprr| = {dq['numpy closed form']:.1e} rad/s on the "
-    f"{int(inactive.sum())} steps without an active bound; max |θ̇_mink − θ̇_qprr| = "
-    f"{dq['mink.solve_ik']:.1e} rad/s (mink's task Jacobian carries jlog); qpsolvers vs fast "
-    f"path {dq['qprr, daqp via qpsolvers']:.1e} rad/s.",
+    f"Goals: qprr step ≤ 2× numpy — {run / npy:.2f}×; qprr step ≥ 3× faster than mink — "
+    f"{mk / run:.2f}× (`Stepper.step`: {med['Stepper.step'] / npy:.2f}× numpy, "
+    f"{mk / med['Stepper.step']:.2f}× faster than mink).",
+    f"Agreement on the {len(first)} first steps of the blocks (taken from the plan's θ_k): "
+    f"max |θ̇_numpy − θ̇_qprr| = {dq['numpy closed form']:.1e} rad/s on those without an active "
+    f"bound; max |θ̇_mink − θ̇_qprr| = {dq['mink.solve_ik']:.1e} rad/s (mink's task Jacobian "
+    f"carries jlog); Stepper.step, qprr.solve (fast path, qpsolvers) vs Stepper.run: "
+    f"{max(dq[n] for n in steps if n.startswith(('Stepper.step', 'qprr.solve'))):.1e} rad/s.",
     "",
     f"(c) `qprr.solve` (J given) on {WINDOW} consecutive steps, {window_active} with a bound "
     "active; in brackets the backend's own time (`Solution.solve_time`).",

@@ -13,6 +13,11 @@ J = robot.jacobian(robot.home, frame="body")    # 6Ã—7 body Jacobian, rows (v, Ï
 sol = qprr.solve(J, path.body_twist(1.0), qprr.Damped(rho=0.05))  # one checked QP
 print(f"QP vs closed form: {sol.deviation:.1e} rad/s")
 
+stepper = qprr.Stepper(robot, qprr.Damped(rho=0.01), dt=0.01)  # many steps: set up once
+q, sols = stepper.run(robot.home, path.sample(0.01).twists("log", "body"))  # Euler, checked
+end_error = qprr.lie.pose_error(robot.fk(q[-1]), g1)[0]  # (m, rad)
+print(f"{len(sols)} Euler steps, end error {1e3 * end_error:.2f} mm")
+
 traj = qprr.resolved_rate(robot, path, robot.home, qprr.Damped(rho=0.01), dt=0.01,
                           integrator="rk4", limits=qprr.JointLimits.from_robot(robot))
 log = qprr.track(robot, traj.spline(), desired=path.pose)
