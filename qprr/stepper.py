@@ -121,8 +121,9 @@ class Stepper:
         cross_check: ``"raise"`` (default), ``"warn"`` or ``"off"``, as in :func:`qprr.solve`.
         tolerance: Cross-check tolerance, as in :func:`qprr.solve`.
 
-    A Stepper holds one native solver model and one Jacobian buffer: use one per trajectory
-    (or per thread).
+    A Stepper holds one native solver model and one Jacobian buffer, and computes kinematics in
+    the robot's ``MjData``: use one per trajectory, and give each thread its own Stepper and
+    Robot.
 
     Raises:
         InputError: Limits for another number of joints, an unknown frame or policy, or a
@@ -156,7 +157,7 @@ class Stepper:
         self.backend = trajectory_backend(solver)
         self.cross_check = cross_check
         self.tolerance = None if tolerance is None else float(tolerance)
-        self._J = np.empty((6, robot.n))
+        self._J = np.zeros((6, robot.n))
         # The damped variants (no equality rows) write their QP into buffers (see _qp).
         n = robot.n
         self._P, self._f = ((np.empty((n, n)), np.empty(n)) if hasattr(variant, "qp_into")
