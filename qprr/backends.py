@@ -86,7 +86,7 @@ QPSOLVERS_NAMES: dict[str, dict[str, str]] = {
 EXACT_BACKENDS = frozenset({"daqp", "quadprog"})
 
 #: Backends that qpsolvers hands to SciPy's LSQR when a problem has no constraint at all.
-NEEDS_A_CONSTRAINT = frozenset({"clarabel", "scs", "mosek", "jaxopt_osqp"})
+NEEDS_A_CONSTRAINT = frozenset({"clarabel", "scs", "mosek", "jaxopt_osqp", "qtqp"})
 
 #: Backends whose dual-infeasibility test can fire on an unconstrained, strictly convex problem
 #: whose λ_min(P) is below their ``eps_dual_inf`` (ProxQP: 1e-4, which ``proxqp.dense.solve``

@@ -540,3 +540,19 @@ def test_retry_only_after_a_warm_failure(monkeypatch: pytest.MonkeyPatch) -> Non
     with pytest.raises(SolverError, match="injected"):
         fast.solve(qp2.P, qp2.q, None, None, None, None)  # a fresh model fails: no retry
     assert len(calls) == 1 and fast._key is None
+
+
+def test_needs_a_constraint_lists_every_backend_qpsolvers_routes_to_lsqr() -> None:
+    """qpsolvers' solver modules that call solve_unconstrained (SciPy's LSQR) on a problem
+    without constraints are the ones QpsolversBackend gives an inactive box."""
+    from pathlib import Path
+
+    import qpsolvers
+
+    from qprr.backends import NEEDS_A_CONSTRAINT
+
+    solvers = Path(qpsolvers.__file__).parent / "solvers"
+    routed = {p.stem.removesuffix("_") for p in solvers.glob("*_.py")
+              if "solve_unconstrained(" in p.read_text(encoding="utf-8")}
+    assert routed, "qpsolvers' solver modules were not found"
+    assert routed <= NEEDS_A_CONSTRAINT, sorted(routed - NEEDS_A_CONSTRAINT)
