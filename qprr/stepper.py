@@ -43,6 +43,10 @@ from qprr.variants import Variant
 
 FRAMES = ("body", "spatial")
 
+#: Steps of :meth:`Stepper.run` / :meth:`Stepper.rates_at` whose cross-checks are done together
+#: (the Jacobians of one chunk are kept for them: 512 × 6 × n floats, 172 kB for n = 7).
+CHECK_CHUNK = 512
+
 
 @dataclass(frozen=True)
 class Solutions:
@@ -94,6 +98,21 @@ class Solutions:
             lb=None if self.lb is None else self.lb[k],
             ub=None if self.ub is None else self.ub[k],
         )
+
+    @staticmethod
+    def concatenate(parts: list[Solutions]) -> Solutions:
+        """The rows of several Solutions (of one solver) one after the other."""
+        if len(parts) == 1:
+            return parts[0]
+
+        def cat(name: str) -> np.ndarray | None:
+            if getattr(parts[0], name) is None:
+                return None
+            return np.concatenate([getattr(p, name) for p in parts])
+
+        return Solutions(cat("qdot"), cat("closed_form"), cat("deviation"), cat("tolerance"),
+                         cat("active"), cat("residual"), cat("solve_time"), parts[0].solver,
+                         cat("lb"), cat("ub"))
 
     def head(self, k: int) -> Solutions:
         """The first k rows."""
@@ -278,10 +297,10 @@ class Stepper:
     def run(self, q0: np.ndarray, xi: np.ndarray,
             dt: float | None = None) -> tuple[np.ndarray, Solutions]:
         """K Euler steps θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k from q0 for the twists ξ_0 … ξ_{K−1},
-        with the K cross-checks against the closed form done together after the loop
-        (:func:`qprr.solve.cross_check_batch`; the rows without an active bound share one
-        batched closed form). Every step is checked; a step that fails its check ends the run
-        there, as if it had failed at once.
+        with the cross-checks against the closed form done together, :data:`CHECK_CHUNK` steps
+        at a time (:func:`qprr.solve.cross_check_batch`; the rows without an active bound share
+        one batched closed form). Every step is checked; a step that fails its check ends the
+        run there, as if it had failed at once.
 
         Args:
             q0: Initial configuration (n,).
@@ -332,47 +351,56 @@ class Stepper:
 
     def _many(self, q: np.ndarray, xi: np.ndarray, h: float | np.ndarray | None,
               chained: bool) -> tuple[np.ndarray, Solutions]:
-        """The loop of :meth:`run` (chained: q is θ_0) and :meth:`rates_at` (q is K×n)."""
+        """The loop of :meth:`run` (chained: q is θ_0) and :meth:`rates_at` (q is K×n), checked
+        chunk by chunk (:data:`CHECK_CHUNK` steps), so that only one chunk's Jacobians are kept."""
         K, n = len(xi), self.robot.n
-        Js = np.empty((K, 6, n))
         X = np.empty((K, n))
         T = np.empty(K)
         robot, frame = self.robot, self.frame
         B = None if self.limits is None else np.empty((K, 2, n))  # rows (lb, ub) of each step
         Q = np.empty((K + 1, n)) if chained else q
+        Js = np.empty((min(K, CHECK_CHUNK), 6, n))
         qk = q
         if chained:
             Q[0] = q
         failure: QprrError | None = None
         steps = h if isinstance(h, np.ndarray) else None  # one step per row (rates_at)
-        for k in range(K):
-            if not chained:
-                qk = q[k]
-            if steps is not None:
-                h = float(steps[k])
-            J = Js[k]
-            robot.jacobian_into(qk, J, frame)
-            try:
-                result = self._qp(J, xi[k], qk, h, None if B is None else B[k])[0]
-            except QprrError as err:
-                failure, K = err, k
+        parts: list[Solutions] = []
+        for c0 in range(0, max(K, 1), CHECK_CHUNK):
+            c1 = min(K, c0 + CHECK_CHUNK)
+            for k in range(c0, c1):
+                if not chained:
+                    qk = q[k]
+                if steps is not None:
+                    h = float(steps[k])
+                J = Js[k - c0]
+                robot.jacobian_into(qk, J, frame)
+                try:
+                    result = self._qp(J, xi[k], qk, h, None if B is None else B[k])[0]
+                except QprrError as err:
+                    failure, c1 = err, k
+                    break
+                x = X[k] = result.x
+                T[k] = result.solve_time
+                if chained:
+                    qk = Q[k + 1]
+                    np.add(Q[k], h * x, out=qk)
+            rows = slice(c0, c1)
+            part = self._checked_rows(Js[:c1 - c0], xi[rows], X[rows], T[rows],
+                                      None if B is None else B[rows, 0],
+                                      None if B is None else B[rows, 1])
+            if isinstance(part, tuple):  # a cross-check failed: the run ends at that step
+                failure, part = part
+            parts.append(part)
+            if failure is not None:
                 break
-            x = X[k] = result.x
-            T[k] = result.solve_time
-            if chained:
-                qk = Q[k + 1]
-                np.add(Q[k], h * x, out=qk)
-        LB = None if B is None else B[:K, 0]
-        UB = None if B is None else B[:K, 1]
-        sols = self._checked_rows(Js[:K], xi[:K], X[:K], T[:K], LB, UB)
-        if isinstance(sols, tuple):  # a cross-check failed at row k < K: the run ends there
-            failure, sols = sols
-            K = len(sols)
+        sols = Solutions.concatenate(parts)
         if failure is not None:
+            K = len(sols)
             failure.step = K
             failure.partial = (Q[:K + 1], sols) if chained else sols
             raise failure
-        return (Q[:K + 1] if chained else Q), sols
+        return Q, sols
 
     def _checked_rows(self, J, xi, X, T, LB, UB) -> Solutions | tuple[QprrError, Solutions]:
         """Cross-check K rows together; the first failure (policy "raise") with the rows

@@ -1108,3 +1108,24 @@ def test_run_survives_a_failed_warm_solve():
     assert flaky.calls == 6 and fast._model is not flaky
     np.testing.assert_allclose(Q, clean_Q, rtol=0, atol=1e-12)
     assert_rows(sols, [clean[k] for k in range(len(clean))])
+
+
+@pytest.mark.parametrize("chunk", [3, 5, 7, 8, 64])
+def test_runs_are_checked_chunk_by_chunk(monkeypatch: pytest.MonkeyPatch, chunk: int):
+    """With the checks done every `chunk` steps, a run equals the one-chunk run, and a wrong
+    answer in a later chunk (step BAD = 7) still ends the run at that step."""
+    import qprr.stepper
+
+    lim = qprr.JointLimits.from_robot(robot("panda"))
+    _, xis, clean = _perturbed_run("raise", lim)
+    monkeypatch.setattr(qprr.stepper, "CHECK_CHUNK", chunk)
+    r = robot("panda")
+    Q, sols = Stepper(r, qprr.Damped(rho=RHO), DT, limits=lim).run(r.home, xis)
+    np.testing.assert_array_equal(Q, clean[0])
+    assert_rows(sols, [clean[1][i] for i in range(len(xis))])
+    rates = Stepper(r, qprr.Damped(rho=RHO), DT, limits=lim).rates_at(clean[0][:-1], xis)
+    np.testing.assert_array_equal(rates.qdot, clean[1].qdot)
+    s = Stepper(r, qprr.Damped(rho=RHO), DT, limits=lim, solver=Perturbing(BAD))
+    with pytest.raises(qprr.CrossCheckError) as info:
+        s.run(r.home, xis)
+    _assert_partial(info.value, BAD, (clean[0][:BAD + 1], clean[1].head(BAD)))
