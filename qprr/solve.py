@@ -419,29 +419,33 @@ def _cross_check(
         return ref, deviation, problem, np.zeros(n, dtype=bool)
     at_upper = x >= ub - scale
     at_lower = (x <= lb + scale) & ~at_upper
+    slack = scale * 1e-3
     problem = ""
     for _ in range(2 * n + 1):
         active = at_lower | at_upper
-        if not active.any():
-            ref = variant.closed_form(J, xi)
-        else:
-            x_fixed = np.where(at_upper, ub, lb)[active]
+        free = ~active
+        some_active = bool(active.any())
+        if some_active:
             try:
-                ref = variant.closed_form_restricted(J, xi, ~active, x_fixed)
+                ref = variant.closed_form_restricted(J, xi, free,
+                                                     np.where(at_upper, ub, lb)[active])
             except np.linalg.LinAlgError:
                 return x, float("inf"), "the free-joint closed form is singular", active
-        slack = scale * 1e-3
-        over, under = (ref > ub + slack) & ~active, (ref < lb - slack) & ~active
-        if not active.any() and not (over.any() or under.any()):
+        else:
+            ref = variant.closed_form(J, xi)
+        over = (ref > ub + slack) & free
+        under = (ref < lb - slack) & free
+        if some_active:
+            wrong_lo, wrong_hi = _wrong_multipliers(variant, J, xi, ref, active, at_lower,
+                                                    at_upper, tol)
+            bad = over | under | wrong_lo | wrong_hi
+        else:
+            wrong_lo = wrong_hi = active  # no bound to leave
+            bad = over | under
+        if not bad.any():
             problem = ""
             break
-        wrong_lo, wrong_hi = _wrong_multipliers(variant, J, xi, ref, active, at_lower, at_upper,
-                                                tol)
-        if not (over.any() or under.any() or wrong_lo.any() or wrong_hi.any()):
-            problem = ""
-            break
-        problem = (f"the QP's active set is not optimal (joints "
-                   f"{np.flatnonzero(over | under | wrong_lo | wrong_hi).tolist()})")
+        problem = f"the QP's active set is not optimal (joints {np.flatnonzero(bad).tolist()})"
         at_upper = (at_upper & ~wrong_hi) | over
         at_lower = (at_lower & ~wrong_lo) | under
     return ref, _deviation(variant, J, x, ref), problem, at_lower | at_upper
@@ -464,16 +468,15 @@ def _wrong_multipliers(
     at_upper: np.ndarray,
     tol: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """KKT sign check: ∇f − Aᵀλ = μ ≥ 0 at lower bounds and ≤ 0 at upper bounds."""
-    if not active.any():
-        return active, active
+    """KKT sign check: ∇f − Aᵀλ = μ ≥ 0 at lower bounds and ≤ 0 at upper bounds (some joint
+    active)."""
     free = ~active
     g = variant.gradient(J, xi, ref)
     if variant.equality_constrained and J.shape[0] < J.shape[1]:
         lam = (np.linalg.lstsq(J[:, free].T, g[free], rcond=None)[0] if free.any()
                else np.linalg.lstsq(J.T, g, rcond=None)[0])
         g = g - J.T @ lam
-    slack = tol * max(1.0, float(np.abs(g).max()))
+    slack = tol * max(1.0, _max_abs(g))
     return at_lower & (g < -slack), at_upper & (g > slack)
 
 
