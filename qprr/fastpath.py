@@ -356,11 +356,20 @@ class DaqpBackend(FastBackend):
             self._bl[ms:] = b
 
     def _update(self, P, q, A, b, lb, ub) -> None:
+        self._fill(P, q, A, b, lb, ub)
+        self._push()
+
+    def _fill(self, P, q, A, b, lb, ub) -> None:
+        """Copy a problem of the kept structure into the buffers the model reads."""
         self._H[...] = P
         self._f[...] = q
         self._fill_bounds(b, lb, ub)
         if A is not None:
             self._A[...] = A
+
+    def _push(self) -> None:
+        """Update the kept model from its buffers (DAQP refactors H); SolverError on failure."""
+        if len(self._A):
             exitflag = self._model.update(H=self._H, f=self._f, A=self._A, bupper=self._bu,
                                           blower=self._bl)
         elif self._ms:
@@ -400,20 +409,15 @@ class DaqpBackend(FastBackend):
         """Update the kept model from the buffers of :meth:`kept_buffers` and solve it; on a
         failure, :meth:`solve_trusted` on copies of them (a fresh model, as ever)."""
         start = time.perf_counter()
-        model = self._model
-        if self._ms:
-            exitflag = model.update(H=self._H, f=self._f, bupper=self._bu, blower=self._bl)
-        else:
-            exitflag = model.update(H=self._H, f=self._f)
-        if exitflag is None or exitflag >= 0:
-            x, _, exitflag, info = model.solve()
-            if exitflag == 1 and math.isfinite(x.dot(x)):  # (NaN and inf propagate)
-                self.updates += 1
-                lam, ms = info["lam"], self._ms
-                return BackendResult(x, "solved", time.perf_counter() - start,
-                                     {"z_box": lam[:ms], "y": lam[ms:],
-                                      "iterations": info.get("iterations"), "warm": True,
-                                      "retried": False})
+        try:
+            self._push()
+            x, _, exitflag, info = self._model.solve()
+        except SolverError:
+            exitflag = None
+        if exitflag == 1 and math.isfinite(x.dot(x)):  # (NaN and inf propagate)
+            self.updates += 1
+            return BackendResult(x, "solved", time.perf_counter() - start,
+                                 {**self._extras(info), "warm": True, "retried": False})
         # The kept state is only a speed-up and must not decide the answer: retry once on a
         # fresh model (as FastBackend.solve does after a failed warm call).
         problem = (self._H.copy(), self._f.copy(), None, None,
@@ -430,11 +434,7 @@ class DaqpBackend(FastBackend):
         answers and errors are the same)."""
         if A is not None or self.kept_buffers(q.shape[0], lb is not None) is None:
             return super().solve_trusted(P, q, A, b, lb, ub, initvals)
-        self._H[...] = P
-        self._f[...] = q
-        if lb is not None:
-            self._bl[...] = lb
-            self._bu[...] = ub
+        self._fill(P, q, None, None, lb, ub)
         return self.solve_kept()
 
 

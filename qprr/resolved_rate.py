@@ -131,35 +131,28 @@ class RateField:
 
     def __init__(self, robot: Robot, ref: _Reference, variant: Variant, frame: str,
                  limits: JointLimits | None, gain: float, backend: Backend, cross_check: str):
-        self.robot, self.ref, self.variant, self.frame = robot, ref, variant, frame
-        self.limits, self.gain, self.backend, self.cross_check = limits, gain, backend, cross_check
+        self.robot, self.ref, self.frame, self.gain = robot, ref, frame, gain
         self.stepper = Stepper(robot, variant, limits=limits, frame=frame, solver=backend,
                                cross_check=cross_check)
 
-    def twist(self, t: float, q: np.ndarray, k: int, xi: np.ndarray | None = None) -> np.ndarray:
-        """ξ(t) (segment k's, unless given) plus the closed-loop term K·e(θ, t)."""
+    def twist(self, t: float, k: int, g: np.ndarray | None, xi: np.ndarray | None = None
+              ) -> np.ndarray:
+        """ξ(t) (segment k's, unless given) plus the closed-loop term K·e(g, t) for the current
+        pose g (not needed when K = 0)."""
         if xi is None:
             xi = self.ref.twist(t, k)
         if self.gain:
-            xi = xi + self.gain * _error_twist(self.robot.fk(q), self._desired(t, k),
-                                               self.frame)
+            ref = self.ref  # g*(t): the sampled pose when t is the sample time t_k
+            desired = ref.poses[k] if k < len(ref.t) and t == ref.t[k] else ref.pose(t)
+            xi = xi + self.gain * _error_twist(g, desired, self.frame)
         return xi
-
-    def _desired(self, t: float, k: int) -> np.ndarray:
-        """g*(t): the sampled pose when t is the sample time t_k, else the reference's."""
-        ref = self.ref
-        return ref.poses[k] if k < len(ref.t) and t == ref.t[k] else ref.pose(t)
 
     def __call__(self, t: float, q: np.ndarray, dt: float, k: int,
                  xi: np.ndarray | None = None) -> Solution:
         """The checked solve at time t in segment k, configuration q, step dt (twist ξ given,
         or that of the reference)."""
         J = self.stepper.jacobian(q)
-        if xi is None:
-            xi = self.ref.twist(t, k)
-        if self.gain:
-            xi = xi + self.gain * _error_twist(self.stepper.pose(), self._desired(t, k),
-                                               self.frame)
+        xi = self.twist(t, k, self.stepper.pose() if self.gain else None, xi)
         return self.stepper.solve(J, xi, q, dt)
 
 
@@ -360,7 +353,8 @@ def _node_rates(field: RateField, ref: _Reference, qs: list[np.ndarray],
     K = len(qs)
     steps = np.diff(t)
     h = np.append(steps, steps[-1])[:K]
-    xi = np.array([field.twist(t[k], qk, min(k, len(t) - 2), ref.node_twists[k])
+    xi = np.array([field.twist(t[k], min(k, len(t) - 2),
+                               field.robot.fk(qk) if field.gain else None, ref.node_twists[k])
                    for k, qk in enumerate(qs)])
     try:
         sols = field.stepper.rates_at(np.array(qs), xi, h)

@@ -179,10 +179,12 @@ class Robot:
         return check_vector(q, self.n, name)
 
     def _kinematics(self, q: np.ndarray) -> None:
-        self.data.qpos[:] = q
+        self._qpos[:] = q
         mujoco.mj_kinematics(self.model, self.data)
 
-    def _pose(self) -> np.ndarray:
+    def last_pose(self) -> np.ndarray:
+        """g(q) of the q last passed to a kinematics call (:meth:`jacobian_into`, :meth:`fk`,
+        :meth:`fk_jacobian`)."""
         g = np.empty((4, 4))
         g[:3, :3] = self._site_R
         g[:3, 3] = self._site_p
@@ -197,9 +199,8 @@ class Robot:
         :meth:`last_pose` gives g(q). ``frame``: ``"body"`` for J^b (g⁻¹ġ = J^b θ̇),
         ``"spatial"`` for J^s (ġg⁻¹ = J^s θ̇); rows (v, ω).
         """
+        self._kinematics(q)
         m, d = self.model, self.data
-        self._qpos[:] = q
-        mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         jac = self._jac_world
         mujoco.mj_jacSite(m, d, jac[0], jac[1], self._site)
@@ -212,14 +213,10 @@ class Robot:
             out[:3] = jac[0] + np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ jac[1]
             out[3:] = jac[1]
 
-    def last_pose(self) -> np.ndarray:
-        """g(q) of the q last passed to a kinematics call (:meth:`jacobian_into`, :meth:`fk`)."""
-        return self._pose()
-
     def fk(self, q: np.ndarray) -> np.ndarray:
         """Forward kinematics g(θ): the 4×4 pose of the end-effector site in the base frame."""
         self._kinematics(self.check_q(q))
-        return self._pose()
+        return self.last_pose()
 
     def fk_jacobian(self, q: np.ndarray, frame: str = "body") -> tuple[np.ndarray, np.ndarray]:
         """Pose g(θ) and Jacobian of the end-effector in one kinematics pass.
@@ -236,7 +233,7 @@ class Robot:
             raise InputError("frame", f"expected 'body' or 'spatial', got {frame!r}.")
         jac = np.empty((6, self.model.nv))
         self.jacobian_into(self.check_q(q), jac, frame)
-        return self._pose(), jac
+        return self.last_pose(), jac
 
     def jacobian(self, q: np.ndarray, frame: str = "body") -> np.ndarray:
         """The 6×n end-effector Jacobian, rows (v, ω).

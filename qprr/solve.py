@@ -9,6 +9,7 @@ closed form on every call.
 from __future__ import annotations
 
 import math
+import sys
 import warnings
 from dataclasses import dataclass
 
@@ -158,7 +159,9 @@ def checked_solve(
     tolerance: float | None = None,
 ) -> Solution:
     """The QP of ``variant`` with the box lb ≤ θ̇ ≤ ub, solved and cross-checked, on inputs that
-    are already valid: the kernel of :func:`solve` and :class:`qprr.stepper.Stepper`.
+    are already valid: :func:`solve_qp` then :func:`check_solution`, what :func:`solve` runs
+    after its checks (:class:`qprr.stepper.Stepper` calls the two halves itself, writing the QP
+    in place in between).
 
     J (body or spatial, m×n) and ξ must be finite float64 arrays of matching shapes, the variant
     validated for J, lb ≤ ub (or both None), and ``cross_check`` one of
@@ -233,10 +236,14 @@ def solve_qp(J: np.ndarray, xi: np.ndarray, variant: Variant, backend: Backend,
 
 
 def report_cross_check(err: CrossCheckError, cross_check: str) -> None:
-    """Raise ``err`` (policy ``"raise"``) or warn with its message (``"warn"``)."""
+    """Raise ``err`` (policy ``"raise"``) or warn with its message (``"warn"``), the warning
+    pointing at the first caller outside qprr (whichever entry point it came through)."""
     if cross_check == "raise":
         raise err
-    warnings.warn(str(err), CrossCheckWarning, stacklevel=4)
+    level, frame = 1, sys._getframe()
+    while frame is not None and frame.f_globals.get("__name__", "").partition(".")[0] == "qprr":
+        frame, level = frame.f_back, level + 1
+    warnings.warn(str(err), CrossCheckWarning, stacklevel=level)
 
 
 def _conditioning_floor(variant: Variant, J: np.ndarray, closed: np.ndarray,

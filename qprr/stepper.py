@@ -177,11 +177,9 @@ class Stepper:
         self.cross_check = cross_check
         self.tolerance = None if tolerance is None else float(tolerance)
         self._J = np.zeros((6, robot.n))
-        # The damped variants (no equality rows) write their QP into buffers (see _qp).
-        n = robot.n
-        self._P, self._f = ((np.empty((n, n)), np.empty(n)) if hasattr(variant, "qp_into")
-                            else (None, None))
-        self._in_place = (self._P is not None and limits is not None and limits.bounded
+        # The damped variants (no equality rows) can write their QP into the buffers of a
+        # backend's kept model (see _qp).
+        self._in_place = (hasattr(variant, "qp_into") and limits is not None and limits.bounded
                           and hasattr(self.backend, "kept_buffers"))
         # The weights must fit n (and m = 6): checked here, once, as are all the damped variants'
         # checks. MoorePenrose and Weighted also test J's rank, on every call.
@@ -264,9 +262,9 @@ class Stepper:
             box_out: np.ndarray | None = None) -> tuple[BackendResult, np.ndarray | None,
                                                        np.ndarray | None]:
         """The variant's QP at (J, ξ) with the box of (q, h), solved, not yet checked; returns
-        ``(result, lb, ub)``. The damped variants write their QP in place: into the buffers of
-        the backend's kept model when it has one (DaqpBackend.kept_buffers), else into the
-        stepper's. ``box_out`` (2×n) receives (lb, ub)."""
+        ``(result, lb, ub)``. The damped variants write their QP into the buffers of the
+        backend's kept model when it has one (DaqpBackend.kept_buffers); anything else goes
+        through :func:`qprr.solve.solve_qp`. ``box_out`` (2×n) receives (lb, ub)."""
         variant, backend, limits = self.variant, self.backend, self.limits
         if self._validate_each_call:
             variant.validate(J)
@@ -286,13 +284,7 @@ class Stepper:
             if q is None or h is None:
                 limits.bounds(q, h)  # raises the InputError that says which one is missing
             lb, ub = limits.rate_bounds(q, h, out=box_out)
-        if self._P is None:
-            return solve_qp(J, xi, variant, backend, lb, ub, limits), lb, ub
-        variant.qp_into(J, xi, self._P, self._f)
-        box = limits is not None and limits.bounded
-        result = backend.solve_trusted(self._P, self._f, None, None, lb if box else None,
-                                       ub if box else None)
-        return result, lb, ub
+        return solve_qp(J, xi, variant, backend, lb, ub, limits), lb, ub
 
     def run(self, q0: np.ndarray, xi: np.ndarray,
             dt: float | None = None) -> tuple[np.ndarray, Solutions]:

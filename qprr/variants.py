@@ -305,7 +305,7 @@ class Weighted(Variant):
         if n == 0:  # every joint fixed (a free-joint subproblem of the cross-check)
             return np.zeros(0)
         if m < n and self.W is not None:
-            self.joint_weight(n)
+            self.joint_weight(n)  # W must be n×n (raises InputError)
             L = self._W_chol
             Jt = _triangular_solve(L, J.T)  # J̃ᵀ = L⁻¹Jᵀ
             return _triangular_solve(L, _min_norm_solve(Jt.T, xi), trans=1)
@@ -470,7 +470,7 @@ class DampedWeighted(Variant):
         if self.W is None:
             WinvJt = J.T
         else:
-            self.joint_weight(n)
+            self.joint_weight(n)  # W must be n×n (raises InputError)
             WinvJt = lapack.dpotrs(self._W_chol, J.T, lower=1)[0]
         A = J.dot(WinvJt)
         if self.Wx is None:

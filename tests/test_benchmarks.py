@@ -57,7 +57,9 @@ def numpy_block(robot, q, twists):
 def test_numpy_closed_form(benchmark, case):
     robot, _, q0, twists, _, _ = case
     q = benchmark(numpy_block, robot, q0, twists)
-    assert np.isfinite(q).all()
+    # the baseline computes the unconstrained damped step, as the QP without limits does
+    free = qprr.Stepper(robot, qprr.Damped(rho=RHO), DT).run(q0, twists)[0][-1]
+    np.testing.assert_allclose(q, free, atol=1e-10)
 
 
 @pytest.mark.benchmark(group="step")
@@ -133,7 +135,9 @@ def test_mink_solve_ik(benchmark, case):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # mink warns on configurations at a limit (round-off)
         q = benchmark(block)
-    assert np.isfinite(q).all()
+    assert (q >= limits.q_min - 1e-9).all() and (q <= limits.q_max + 1e-9).all()
+    run = qprr.Stepper(robot, qprr.Damped(rho=RHO), DT, limits=limits).run(q0, twists)[0][-1]
+    assert np.abs(q - run).max() < 1e-4  # the same task (mink's Jacobian carries jlog)
 
 
 @pytest.mark.benchmark(group="backend")

@@ -479,6 +479,7 @@ def test_cross_check_policy(backend):
     with pytest.warns(qprr.CrossCheckWarning) as record:
         sol = qprr.solve(J, xi, v, solver=backend, tolerance=1e-30, cross_check="warn")
     assert len(record) == 1
+    assert record[0].filename == __file__  # the warning points at the caller, not at qprr
     assert sol.deviation > sol.tolerance
     np.testing.assert_allclose(sol.qdot, v.closed_form(J, xi), atol=1e-6)
 

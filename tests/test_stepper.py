@@ -582,6 +582,7 @@ def test_run_cross_check_warn_and_off():
         warnings.simplefilter("always")
         Q, sols = s.run(robot("panda").home, xis)
     assert [w.category for w in caught] == [qprr.CrossCheckWarning]
+    assert caught[0].filename == __file__  # the warning points at the caller, not at qprr
     assert len(sols) == len(xis) and Q.shape == (len(xis) + 1, 7)
     bad = sols.deviation > sols.tolerance
     assert np.flatnonzero(bad).tolist() == [BAD]
