@@ -5,7 +5,16 @@ integrator → joint trajectory → spline → MuJoCo tracking → logs and plot
 """
 
 from qprr import lie
-from qprr.backends import Backend, default_backend, get_backend, installed_backends
+from qprr.backends import (
+    FAST_BACKENDS,
+    Backend,
+    FastBackend,
+    backend,
+    default_backend,
+    fast_backend,
+    get_backend,
+    installed_backends,
+)
 from qprr.errors import (
     CrossCheckError,
     CrossCheckWarning,
@@ -18,7 +27,6 @@ from qprr.errors import (
     SingularJacobianError,
     SolverError,
 )
-from qprr.fastpath import FAST_BACKENDS, FastBackend, fast_backend
 from qprr.ik import ik, waypoint_ik
 from qprr.limits import JointLimits
 from qprr.paths import (
@@ -99,6 +107,7 @@ __all__ = [
     "Weighted",
     "__version__",
     "available_models",
+    "backend",
     "default_backend",
     "fast_backend",
     "get_backend",

@@ -9,44 +9,13 @@ below 1e-5 rad; both are tested against independent references in ``tests/test_l
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from qprr.errors import InputError, NotRigidTransformError
+from qprr.errors import NotRigidTransformError
+from qprr.validation import check_finite, check_positive, check_vector, real_array
 
 #: Default tolerance on ‖RᵀR − I‖, |det R − 1| and the last row of a pose.
 RIGID_TOL = 1e-6
-
-
-def check_finite(x: np.ndarray, name: str) -> np.ndarray:
-    """Return ``x`` as float64, raising :class:`InputError` if it holds NaN or inf."""
-    a = np.asarray(x, dtype=np.float64)
-    # A finite sum proves every entry finite (NaN and ±inf propagate); only a non-finite sum,
-    # which finite entries can also give by overflow, needs the element-wise test.
-    if not math.isfinite(a.sum()) and not np.isfinite(a).all():
-        raise InputError(name, "contains NaN or inf; pass finite values.")
-    return a
-
-
-def check_positive(x: float, name: str, unit: str = "") -> float:
-    """``x`` as a float, or :class:`InputError` unless it is a finite number > 0."""
-    what = f" ({unit})" if unit else ""
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise InputError(name, f"expected a number{what}, got {x!r}.") from None
-    if not math.isfinite(v) or v <= 0.0:
-        raise InputError(name, f"must be a finite positive number{what}, got {x!r}.")
-    return v
-
-
-def check_vector(x: np.ndarray, n: int, name: str) -> np.ndarray:
-    """Return ``x`` as a finite float64 vector of shape (n,), or raise :class:`InputError`."""
-    a = np.asarray(x, dtype=np.float64)
-    if a.shape != (n,):
-        raise InputError(name, f"expected shape ({n},), got {a.shape}.")
-    return check_finite(a, name)
 
 
 def check_pose(g: np.ndarray, name: str = "pose", tol: float = RIGID_TOL) -> np.ndarray:
@@ -63,7 +32,7 @@ def check_pose(g: np.ndarray, name: str = "pose", tol: float = RIGID_TOL) -> np.
     Raises:
         NotRigidTransformError: If ``g`` is not a 4×4 rigid transform.
     """
-    a = np.asarray(g, dtype=np.float64)
+    a = real_array(g, name)
     if a.shape != (4, 4):
         raise NotRigidTransformError(name, f"expected a 4×4 homogeneous matrix, got {a.shape}.")
     if not np.all(np.isfinite(a)):
@@ -121,15 +90,24 @@ def rotation_exp(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + a * W + b * (W @ W)
 
 
-def rotation_angle(R: np.ndarray) -> float:
-    """Angle θ = ‖log R‖ ∈ [0, π] as atan2(½‖(R − Rᵀ)^∨‖, ½(tr R − 1)) (L&P eq. 3.54).
+def rotation_angles(R: np.ndarray) -> np.ndarray:
+    """Angles θ = ‖log R‖ ∈ [0, π] of one rotation matrix or a stack (..., 3, 3), as
+    atan2(½‖(R − Rᵀ)^∨‖, ½(tr R − 1)) (L&P eq. 3.54, from tr R = 1 + 2cos θ and
+    R − Rᵀ = 2 sin θ [ω̂]).
 
-    The atan2 form stays accurate for tiny angles, where the arccos form rounds to 0.
+    The atan2 form is accurate near 0, where arccos of the trace rounds to 0, and near π (an
+    exact half-turn such as diag(1, −1, −1) gives π).
     """
     R = np.asarray(R, dtype=np.float64)
-    s = 0.5 * np.linalg.norm([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    c = 0.5 * (np.trace(R) - 1.0)
-    return float(np.arctan2(s, c))
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    w = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
+                  R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    return np.arctan2(0.5 * np.linalg.norm(w, axis=-1), c)
+
+
+def rotation_angle(R: np.ndarray) -> float:
+    """Angle θ = ‖log R‖ ∈ [0, π] of one rotation matrix (:func:`rotation_angles`)."""
+    return float(rotation_angles(R))
 
 
 def rotation_log(R: np.ndarray) -> np.ndarray:
@@ -228,6 +206,7 @@ __all__ = [
     "pose_error",
     "project_to_se3",
     "rotation_angle",
+    "rotation_angles",
     "rotation_exp",
     "rotation_log",
     "skew",

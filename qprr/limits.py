@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from qprr.errors import InfeasibleError, InputError
-from qprr.lie import check_positive
+from qprr.validation import check_positive, check_scalar, frozen, real_array
 
 if TYPE_CHECKING:
     from qprr.robot import Robot
@@ -47,8 +47,8 @@ class JointLimits:
     names: Sequence[str] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
-        q_min = np.asarray(self.q_min, dtype=np.float64)
-        q_max = np.asarray(self.q_max, dtype=np.float64)
+        q_min = real_array(self.q_min, "q_min")
+        q_max = real_array(self.q_max, "q_max")
         if q_min.ndim != 1 or q_min.shape != q_max.shape:
             raise InputError("q_min/q_max", f"expected two vectors of shape (n,), got "
                                             f"{q_min.shape} and {q_max.shape}.")
@@ -58,20 +58,24 @@ class JointLimits:
             bad = np.flatnonzero(q_min > q_max).tolist()
             raise InputError("q_min/q_max", f"q_min > q_max at joints {bad}.")
         n = q_min.size
-        object.__setattr__(self, "q_min", q_min)
-        object.__setattr__(self, "q_max", q_max)
+        object.__setattr__(self, "q_min", frozen(q_min))
+        object.__setattr__(self, "q_max", frozen(q_max))
         if self.qdot_max is not None:
-            qd = np.broadcast_to(np.asarray(self.qdot_max, dtype=np.float64), (n,)).copy()
+            qd = real_array(self.qdot_max, "qdot_max")
+            if qd.ndim > 1 or (qd.ndim == 1 and qd.shape != (n,)):
+                raise InputError("qdot_max", f"expected a scalar or a vector of shape ({n},), "
+                                             f"got shape {qd.shape}.")
+            qd = np.broadcast_to(qd, (n,)).copy()
             if np.any(np.isnan(qd)) or np.any(qd <= 0.0):
                 raise InputError("qdot_max",
                                  f"velocity limits must be > 0 (inf for none), got {qd}.")
-            object.__setattr__(self, "qdot_max", qd)
-        gain = float(self.gain)
-        if not (0.0 < gain <= 1.0):
-            raise InputError("gain", f"must lie in (0, 1], got {gain}.")
-        object.__setattr__(self, "gain", gain)
-        if self.names is not None and len(self.names) != n:
-            raise InputError("names", f"expected {n} joint names, got {len(self.names)}.")
+            object.__setattr__(self, "qdot_max", frozen(qd))
+        object.__setattr__(self, "gain", check_scalar(self.gain, "gain", low=0.0, low_open=True,
+                                                      high=1.0))
+        if self.names is not None:
+            if isinstance(self.names, str) or len(self.names) != n:
+                raise InputError("names", f"expected {n} joint names, got {self.names!r}.")
+            object.__setattr__(self, "names", tuple(str(x) for x in self.names))
 
     @classmethod
     def from_robot(cls, robot: Robot, *, velocity: bool = True, gain: float = 0.95) -> JointLimits:

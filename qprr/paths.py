@@ -27,21 +27,17 @@ from scipy.interpolate import CubicSpline
 
 from qprr import lie
 from qprr.errors import InputError
+from qprr.lie import rotation_angles
 from qprr.timing import TimeScaling, TimingSpec, check_duration, sample_times, time_scaling
 from qprr.trajectory import JointTrajectory, PiecewiseReference
-from qprr.waypoints import FRAMES, Waypoints, rotation_angles
+from qprr.validation import FRAMES, check_choice
+from qprr.waypoints import Waypoints
 
 #: A relative rotation this close to π (rad) between a line's end poses is rejected.
 LINE_PI_TOL = 1e-6
 
 #: Default tolerance on max |g_end − g_start| at the joins of a :class:`PiecewisePath`.
 JOIN_TOL = 1e-9
-
-
-def _check_choice(value: str, valid: tuple[str, ...], name: str) -> str:
-    if value not in valid:
-        raise InputError(name, f"unknown {name} {value!r}; valid values are {list(valid)}.")
-    return value
 
 
 def _rotation(R: np.ndarray, name: str) -> np.ndarray:
@@ -106,7 +102,7 @@ class Path(ABC):
 
     def twist(self, t: float, frame: str = "body") -> np.ndarray:
         """:meth:`body_twist` or :meth:`spatial_twist` by ``frame`` ("body" | "spatial")."""
-        _check_choice(frame, FRAMES, "frame")
+        check_choice(frame, FRAMES, "frame")
         return self.body_twist(t) if frame == "body" else self.spatial_twist(t)
 
     def poses(self, ts: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -118,7 +114,7 @@ class Path(ABC):
 
     def twists(self, ts: Sequence[float] | np.ndarray, frame: str = "body") -> np.ndarray:
         """ξ(t) at each time of ``ts`` in ``frame``, shape (len(ts), 6)."""
-        _check_choice(frame, FRAMES, "frame")
+        check_choice(frame, FRAMES, "frame")
         a = np.atleast_1d(np.asarray(ts, dtype=np.float64))
         return np.array([self.twist(float(t), frame) for t in a]).reshape(a.size, 6)
 
@@ -177,7 +173,7 @@ class StraightLine(Path):
         self.g0 = lie.check_pose(g0, "g0").copy()
         self.g1 = lie.check_pose(g1, "g1").copy()
         self.duration = check_duration(duration)
-        self.interpolation = _check_choice(interpolation, self.INTERPOLATIONS, "interpolation")
+        self.interpolation = check_choice(interpolation, self.INTERPOLATIONS, "interpolation")
         self.timing = time_scaling(timing, self.duration)
         R0, R1 = self.g0[:3, :3], self.g1[:3, :3]
         self.angle = float(rotation_angles(R0.T @ R1))
@@ -279,7 +275,7 @@ class Circle(Path):
         self.w = np.cross(self.normal, self.u)
         self.start_angle = float(lie.check_finite(np.asarray(start_angle), "start_angle"))
         self.rotation = np.eye(3) if rotation is None else _rotation(rotation, "rotation")
-        self.orientation = _check_choice(orientation, self.ORIENTATIONS, "orientation")
+        self.orientation = check_choice(orientation, self.ORIENTATIONS, "orientation")
         self.turns = float(lie.check_finite(np.asarray(turns), "turns"))
         self.timing = time_scaling(timing, self.duration)
 

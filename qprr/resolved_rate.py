@@ -22,17 +22,18 @@ from scipy.integrate import solve_ivp
 
 from qprr.backends import Backend, trajectory_backend
 from qprr.errors import InputError, QprrError, SolverError
-from qprr.lie import check_positive, inverse, log, pose_error
+from qprr.kernel import euler
+from qprr.lie import inverse, log, pose_error
 from qprr.limits import JointLimits
 from qprr.robot import Robot
-from qprr.solve import Solution
+from qprr.solution import Solution
 from qprr.stepper import Stepper
 from qprr.trajectory import JointTrajectory
+from qprr.validation import FRAMES, check_positive
 from qprr.variants import Variant
 
 INTEGRATORS = ("euler", "rk4", "rk45")
 TWISTS = ("log", "naive", "exact")
-FRAMES = ("body", "spatial")
 
 
 @dataclass
@@ -255,7 +256,7 @@ def _euler_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
                 limits: JointLimits | None) -> StepResult:
     """θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k (forward Euler, the notes' first-order scheme)."""
     s = field(t, q, h, k)
-    return q + h * s.qdot, s.qdot, s.deviation, s.n_active, s.solve_time
+    return euler(q, h, s.qdot), s.qdot, s.deviation, s.n_active, s.solve_time
 
 
 def _rk4_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
@@ -273,7 +274,7 @@ def _rk4_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
     sols = (s1, s2, s3, s4)
     q_next = q + h / 6 * (s1.qdot + 2 * s2.qdot + 2 * s3.qdot + s4.qdot)
     if limits is not None and ((q_next < limits.q_min).any() or (q_next > limits.q_max).any()):
-        q_next = q + h * s1.qdot
+        q_next = euler(q, h, s1.qdot)
     dev = max(s.deviation for s in sols)
     n_act = max(s.n_active for s in sols)
     return q_next, s1.qdot, dev, n_act, sum(s.solve_time for s in sols)

@@ -3,12 +3,11 @@
 :func:`qprr.solve` validates everything it is given, on every call. Along a trajectory the
 robot, the variant, the limits, the backend and the shapes stay the same from one step to the
 next, so a :class:`Stepper` checks them once, keeps the Jacobian buffer and the backend's
-native model (:mod:`qprr.fastpath`) between steps, and per step checks only what changes (ξ
-and θ finite, θ within its limits). The QP, the box and the cross-check against the closed form
-are the code :func:`qprr.solve` runs (:func:`qprr.solve.solve_qp`,
-:func:`qprr.solve.check_solution`), so both give the same :class:`~qprr.solve.Solution` for the
-same inputs; :meth:`Stepper.run` checks a whole run of steps together
-(:func:`qprr.solve.cross_check_batch`).
+native model between steps, and per step checks only what changes (ξ and θ finite, θ within
+its limits). The QP, the box, the cross-check and the failure policy are the step kernel's
+(:class:`qprr.kernel.Kernel`), the one :func:`qprr.solve` runs, so both give the same
+:class:`~qprr.solution.Solution` for the same inputs; :meth:`Stepper.run` checks a whole run of
+steps together, :data:`CHECK_CHUNK` at a time.
 
 Example::
 
@@ -22,106 +21,30 @@ Example::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from qprr.backends import Backend, BackendResult, trajectory_backend
-from qprr.errors import CrossCheckError, InputError, QprrError
-from qprr.lie import check_finite, check_positive, check_vector
-from qprr.limits import JointLimits
+from qprr.backends import Backend, resolve
+from qprr.cross_check import Check, report
+from qprr.errors import InputError, QprrError, SolverError
+from qprr.kernel import Kernel, as_constraints, euler
 from qprr.robot import Robot
-from qprr.solve import (
+from qprr.solution import Solution, Solutions
+from qprr.solve import check_tolerance, check_variant
+from qprr.validation import (
     CROSS_CHECK_POLICIES,
-    Solution,
-    check_solution,
-    cross_check_batch,
-    report_cross_check,
-    solve_qp,
+    check_choice,
+    check_frame,
+    check_positive,
+    check_vector,
+    finite_array,
 )
 from qprr.variants import Variant
-
-FRAMES = ("body", "spatial")
 
 #: Steps of :meth:`Stepper.run` / :meth:`Stepper.rates_at` whose cross-checks are done together
 #: (the Jacobians of one chunk are kept for them: 512 × 6 × n floats, 172 kB for n = 7).
 CHECK_CHUNK = 512
-
-
-@dataclass(frozen=True)
-class Solutions:
-    """K checked solutions as arrays, one row per solve (``solutions[k]`` gives the k-th as a
-    :class:`~qprr.solve.Solution`).
-
-    Attributes:
-        qdot: Joint rates (K×n).
-        closed_form: The closed forms they were compared with (K×n); None with the
-            cross-check off.
-        deviation: max |θ̇ − closed form| per row (K,); nan with the cross-check off.
-        tolerance: The absolute tolerance of each row (K,).
-        active: Joints at a bound (K×n, bool).
-        residual: ‖Jθ̇ − ξ‖ per row (K,).
-        solve_time: Seconds in the backend per row (K,).
-        solver: Name of the backend.
-        lb, ub: The boxes (K×n), or None without limits.
-    """
-
-    qdot: np.ndarray
-    closed_form: np.ndarray | None
-    deviation: np.ndarray
-    tolerance: np.ndarray
-    active: np.ndarray
-    residual: np.ndarray
-    solve_time: np.ndarray
-    solver: str
-    lb: np.ndarray | None = None
-    ub: np.ndarray | None = None
-
-    def __len__(self) -> int:
-        return int(self.qdot.shape[0])
-
-    @property
-    def n_active(self) -> np.ndarray:
-        """Number of joints at a bound, per row (K,)."""
-        return self.active.sum(axis=1)
-
-    def __getitem__(self, k: int) -> Solution:
-        return Solution(
-            qdot=self.qdot[k],
-            closed_form=None if self.closed_form is None else self.closed_form[k],
-            deviation=float(self.deviation[k]),
-            tolerance=float(self.tolerance[k]),
-            active=self.active[k],
-            residual=float(self.residual[k]),
-            solver=self.solver,
-            solve_time=float(self.solve_time[k]),
-            lb=None if self.lb is None else self.lb[k],
-            ub=None if self.ub is None else self.ub[k],
-        )
-
-    @staticmethod
-    def concatenate(parts: list[Solutions]) -> Solutions:
-        """The rows of several Solutions (of one solver) one after the other."""
-        if len(parts) == 1:
-            return parts[0]
-
-        def cat(name: str) -> np.ndarray | None:
-            if getattr(parts[0], name) is None:
-                return None
-            return np.concatenate([getattr(p, name) for p in parts])
-
-        return Solutions(cat("qdot"), cat("closed_form"), cat("deviation"), cat("tolerance"),
-                         cat("active"), cat("residual"), cat("solve_time"), parts[0].solver,
-                         cat("lb"), cat("ub"))
-
-    def head(self, k: int) -> Solutions:
-        """The first k rows."""
-        def cut(a: np.ndarray | None) -> np.ndarray | None:
-            return None if a is None else a[:k]
-
-        return Solutions(self.qdot[:k], cut(self.closed_form), self.deviation[:k],
-                         self.tolerance[:k], self.active[:k], self.residual[:k],
-                         self.solve_time[:k], self.solver, cut(self.lb), cut(self.ub))
 
 
 class Stepper:
@@ -155,32 +78,26 @@ class Stepper:
         variant: Variant,
         dt: float | None = None,
         *,
-        limits: JointLimits | None = None,
+        limits: Any = None,
         frame: str = "body",
         solver: str | Backend | None = None,
         cross_check: str = "raise",
         tolerance: float | None = None,
+        fallback: bool = True,
     ) -> None:
-        if not isinstance(variant, Variant):
-            raise InputError("variant",
-                             f"expected a qprr variant (e.g. qprr.Damped()), got {variant!r}.")
-        if frame not in FRAMES:
-            raise InputError("frame", f"expected one of {FRAMES}, got {frame!r}.")
-        if cross_check not in CROSS_CHECK_POLICIES:
-            raise InputError("cross_check",
-                             f"expected one of {CROSS_CHECK_POLICIES}, got {cross_check!r}.")
-        if limits is not None and limits.n != robot.n:
-            raise InputError("limits", f"has {limits.n} joints, the robot {robot.n}.")
-        self.robot, self.variant, self.limits, self.frame = robot, variant, limits, frame
+        variant = check_variant(variant)
+        self.frame = check_frame(frame)
+        check_choice(cross_check, CROSS_CHECK_POLICIES, "cross_check")
+        constraints = as_constraints(limits, robot.n)
+        self.robot, self.variant, self.limits = robot, variant, limits
         self.dt = None if dt is None else check_positive(dt, "dt", "s")
-        self.backend = trajectory_backend(solver)
+        self.backend = resolve(solver)
         self.cross_check = cross_check
-        self.tolerance = None if tolerance is None else float(tolerance)
+        self.tolerance = check_tolerance(tolerance)
+        self.kernel = Kernel(variant, constraints, self.backend, robot.n,
+                             cross_check=cross_check, tolerance=self.tolerance,
+                             fallback=bool(fallback))
         self._J = np.zeros((6, robot.n))
-        # The damped variants (no equality rows) can write their QP into the buffers of a
-        # backend's kept model (see _qp).
-        self._in_place = (hasattr(variant, "qp_into") and limits is not None and limits.bounded
-                          and hasattr(self.backend, "kept_buffers"))
         # The weights must fit n (and m = 6): checked here, once, as are all the damped variants'
         # checks. MoorePenrose and Weighted also test J's rank, on every call.
         variant.joint_weight(robot.n)
@@ -245,46 +162,22 @@ class Stepper:
         q = self._check_q(q)
         self.robot.jacobian_into(q, self._J, self.frame)
         sol = self._solve(self._J, xi, q, h)
-        return q + h * sol.qdot, sol
+        return euler(q, h, sol.qdot), sol
 
     def _solve(self, J: np.ndarray, xi: np.ndarray, q: np.ndarray | None,
                h: float | None) -> Solution:
         """The checked QP for a checked J, q and h (ξ is checked here)."""
-        xi = np.asarray(xi, dtype=np.float64)
-        if xi.shape != (6,) or not math.isfinite(xi.sum()):
-            check_vector(xi, 6, "xi")  # raises the InputError that says which
-            raise InputError("xi", "overflows: its entries sum to inf.")
-        result, lb, ub = self._qp(J, xi, q, h)
-        return check_solution(J, xi, self.variant, self.backend, result, lb, ub,
-                              cross_check=self.cross_check, tolerance=self.tolerance)
-
-    def _qp(self, J: np.ndarray, xi: np.ndarray, q: np.ndarray | None, h: float | None,
-            box_out: np.ndarray | None = None) -> tuple[BackendResult, np.ndarray | None,
-                                                       np.ndarray | None]:
-        """The variant's QP at (J, ξ) with the box of (q, h), solved, not yet checked; returns
-        ``(result, lb, ub)``. The damped variants write their QP into the buffers of the
-        backend's kept model when it has one (DaqpBackend.kept_buffers); anything else goes
-        through :func:`qprr.solve.solve_qp`. ``box_out`` (2×n) receives (lb, ub)."""
-        variant, backend, limits = self.variant, self.backend, self.limits
+        xi = self._check_twist(xi)
         if self._validate_each_call:
-            variant.validate(J)
-        if self._in_place and q is not None and h is not None:
-            kept = backend.kept_buffers(self.robot.n, True)
-            if kept is not None:
-                H, f, bounds = kept
-                limits.rate_bounds(q, h, out=bounds)
-                variant.qp_into(J, xi, H, f)
-                if box_out is None:
-                    box_out = bounds.copy()
-                else:
-                    box_out[...] = bounds
-                return backend.solve_kept(), box_out[0], box_out[1]
-        lb = ub = None
-        if limits is not None:
-            if q is None or h is None:
-                limits.bounds(q, h)  # raises the InputError that says which one is missing
-            lb, ub = limits.rate_bounds(q, h, out=box_out)
-        return solve_qp(J, xi, variant, backend, lb, ub, limits), lb, ub
+            self.variant.validate(J)
+        lb, ub = self.kernel.box(q, h)
+        return self.kernel.solve_checked(J, xi, lb, ub)
+
+    def _check_twist(self, xi: Any) -> np.ndarray:
+        if type(xi) is np.ndarray and xi.dtype == np.float64 and xi.shape == (6,) \
+                and math.isfinite(xi.sum()):
+            return xi
+        return check_vector(xi, 6, "xi", bounded=True)
 
     def run(self, q0: np.ndarray, xi: np.ndarray,
             dt: float | None = None) -> tuple[np.ndarray, Solutions]:
@@ -323,101 +216,113 @@ class Stepper:
         Raises:
             QprrError: As :meth:`run`, with ``err.partial = solutions.head(k)``.
         """
-        q = check_finite(q, "q")
+        q = finite_array(q, "q", ndim=2)
         xi = self._check_twists(xi)
         if q.shape != (len(xi), self.robot.n):
             raise InputError("q", f"expected shape ({len(xi)}, {self.robot.n}) for "
                                   f"{len(xi)} twists, got {q.shape}.")
         if dt is not None and np.ndim(dt) == 1:
-            h = check_finite(dt, "dt")
+            h = finite_array(dt, "dt")
             if h.shape != (len(xi),) or not (h > 0.0).all():
                 raise InputError("dt", f"expected {len(xi)} steps > 0, got {dt!r}.")
             return self._many(q, xi, h, False)[1]
         return self._many(q, xi, self._step(dt), False)[1]
 
-    def _check_twists(self, xi: np.ndarray) -> np.ndarray:
-        xi = check_finite(xi, "xi")
-        if xi.ndim != 2 or xi.shape[1] != 6:
+    def _check_twists(self, xi: Any) -> np.ndarray:
+        xi = finite_array(xi, "xi", ndim=2, bounded=True)
+        if xi.shape[1] != 6:
             raise InputError("xi", f"expected twists of shape (K, 6), got {xi.shape}.")
         return xi
 
     def _many(self, q: np.ndarray, xi: np.ndarray, h: float | np.ndarray | None,
               chained: bool) -> tuple[np.ndarray, Solutions]:
         """The loop of :meth:`run` (chained: q is θ_0) and :meth:`rates_at` (q is K×n), checked
-        chunk by chunk (:data:`CHECK_CHUNK` steps), so that only one chunk's Jacobians are kept."""
+        :data:`CHECK_CHUNK` steps at a time; a step whose answer fails (refused, or failing its
+        check) gets the kernel's failure policy, and a run goes on from the answer it gives."""
         K, n = len(xi), self.robot.n
+        kernel, robot, frame = self.kernel, self.robot, self.frame
         X = np.empty((K, n))
         T = np.empty(K)
-        robot, frame = self.robot, self.frame
-        B = None if self.limits is None else np.empty((K, 2, n))  # rows (lb, ub) of each step
+        B = None if not kernel.constraints else np.empty((K, 2, n))  # rows (lb, ub) per step
         Q = np.empty((K + 1, n)) if chained else q
         Js = np.empty((min(K, CHECK_CHUNK), 6, n))
-        qk = q
         if chained:
             Q[0] = q
-        failure: QprrError | None = None
         steps = h if isinstance(h, np.ndarray) else None  # one step per row (rates_at)
         parts: list[Solutions] = []
-        for c0 in range(0, max(K, 1), CHECK_CHUNK):
+        failure: QprrError | None = None
+        c0 = 0
+        while c0 < K and failure is None:
             c1 = min(K, c0 + CHECK_CHUNK)
+            fallback: list[str | None] = [None] * (c1 - c0)
             for k in range(c0, c1):
-                if not chained:
-                    qk = q[k]
-                if steps is not None:
-                    h = float(steps[k])
+                qk = Q[k] if chained else q[k]
+                hk = float(steps[k]) if steps is not None else h
                 J = Js[k - c0]
                 robot.jacobian_into(qk, J, frame)
                 try:
-                    result = self._qp(J, xi[k], qk, h, None if B is None else B[k])[0]
+                    if self._validate_each_call:
+                        self.variant.validate(J)
+                    lb, ub = kernel.box(qk, hk, None if B is None else B[k])
+                    try:
+                        result = kernel.solve(J, xi[k], lb, ub)
+                        X[k], T[k] = result.x, result.solve_time
+                    except SolverError as err:
+                        sol = kernel.fall_back(J, xi[k], lb, ub, err)
+                        X[k], T[k], fallback[k - c0] = sol.qdot, sol.solve_time, sol.fallback
                 except QprrError as err:
                     failure, c1 = err, k
                     break
-                x = X[k] = result.x
-                T[k] = result.solve_time
                 if chained:
-                    qk = Q[k + 1]
-                    np.add(Q[k], h * x, out=qk)
+                    np.add(qk, hk * X[k], out=Q[k + 1])
             rows = slice(c0, c1)
-            part = self._checked_rows(Js[:c1 - c0], xi[rows], X[rows], T[rows],
-                                      None if B is None else B[rows, 0],
-                                      None if B is None else B[rows, 1])
-            if isinstance(part, tuple):  # a cross-check failed: the run ends at that step
-                failure, part = part
+            part, chk = kernel.check(Js[:c1 - c0], xi[rows], X[rows],
+                                     *((None, None) if B is None else (B[rows, 0], B[rows, 1])),
+                                     T[rows], fallback=tuple(fallback) if any(fallback) else None)
+            c0, part, redo = self._mend(part, chk, Js, xi, B, c0, c1)
             parts.append(part)
-            if failure is not None:
-                break
-        sols = Solutions.concatenate(parts)
+            if isinstance(redo, QprrError):
+                failure = redo
+            elif redo is not None:  # the run goes on from the mended step
+                failure = None  # (a later failure came from the steps this one discarded)
+                if chained:
+                    np.add(Q[c0 - 1], self._h(steps, h, c0 - 1) * redo, out=Q[c0])
+        sols = Solutions.concatenate(parts) if parts else kernel.check(
+            Js[:0], xi[:0], X[:0], *((None, None) if B is None else (B[:0, 0], B[:0, 1])),
+            T[:0])[0]
         if failure is not None:
-            K = len(sols)
-            failure.step = K
-            failure.partial = (Q[:K + 1], sols) if chained else sols
+            k = len(sols)
+            failure.step = k
+            failure.partial = (Q[:k + 1], sols) if chained else sols
             raise failure
         return Q, sols
 
-    def _checked_rows(self, J, xi, X, T, LB, UB) -> Solutions | tuple[QprrError, Solutions]:
-        """Cross-check K rows together; the first failure (policy "raise") with the rows
-        before it, or all rows."""
-        r = np.einsum("kij,kj->ki", J, X) - xi
-        residual = np.sqrt(np.einsum("ki,ki->k", r, r))
-        K, n = X.shape
-        name = self.backend.name
-        tol = self.backend.tolerance if self.tolerance is None else self.tolerance
-        if self.cross_check == "off":
-            scale = tol * np.maximum(1.0, np.abs(X).max(axis=1))
-            active = (np.zeros((K, n), dtype=bool) if LB is None
-                      else (X <= LB + scale[:, None]) | (X >= UB - scale[:, None]))
-            nan = np.full(K, np.nan)
-            return Solutions(X, None, nan, nan.copy(), active, residual, T, name, LB, UB)
-        closed, dev, tol_abs, problems, active = cross_check_batch(
-            self.variant, J, xi, X, LB, UB, tol, floor=self.tolerance is None)
-        sols = Solutions(X, closed, dev, tol_abs, active, residual, T, name, LB, UB)
-        flagged = np.array([bool(p) for p in problems], dtype=bool)
-        for k in np.flatnonzero((dev > tol_abs) | flagged):
-            err = CrossCheckError(float(dev[k]), float(tol_abs[k]), name, problems[k])
-            if self.cross_check == "raise":
-                return err, sols.head(int(k))
-            report_cross_check(err, "warn")
-        return sols
+    @staticmethod
+    def _h(steps: np.ndarray | None, h: Any, k: int) -> float:
+        return float(steps[k]) if steps is not None else h
+
+    def _mend(self, part: Solutions, chk: Check | None, Js: np.ndarray, xi: np.ndarray,
+              B: np.ndarray | None, c0: int, c1: int
+              ) -> tuple[int, Solutions, np.ndarray | QprrError | None]:
+        """The rows of a checked chunk up to its first failing row, that row mended by the
+        failure policy: ``(next row, rows, θ̇ of the mended row or the error or None)``. With
+        policy "warn" a row the policy cannot mend is warned about and kept."""
+        if chk is None:
+            return c1, part, None
+        for i in chk.failed():
+            k = c0 + int(i)
+            lb, ub = (None, None) if B is None else (B[k, 0], B[k, 1])
+            err = chk.error(int(i), part.solver)
+            try:
+                sol = self.kernel.fall_back(Js[i], xi[k], lb, ub, err)
+            except QprrError:
+                if self.cross_check == "raise":
+                    return k, part.head(int(i)), err
+                report(err, "warn")
+                continue
+            mended = Solutions.concatenate([part.head(int(i)), Solutions.of(sol)])
+            return k + 1, mended, sol.qdot
+        return c1, part, None
 
     def _step(self, dt: float | None) -> float | None:
         if dt is None:
@@ -432,4 +337,4 @@ class Stepper:
         return self.robot.check_q(q)
 
 
-__all__ = ["Stepper"]
+__all__ = ["CHECK_CHUNK", "Solutions", "Stepper"]

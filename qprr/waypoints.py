@@ -24,6 +24,8 @@ from scipy.spatial.transform import Rotation
 
 from qprr import lie
 from qprr.errors import InputError
+from qprr.lie import rotation_angles
+from qprr.validation import FRAMES, check_choice
 
 if TYPE_CHECKING:
     from qprr.paths import Path
@@ -32,27 +34,6 @@ if TYPE_CHECKING:
 PI_TOL = 1e-3
 
 METHODS = ("log", "naive")
-FRAMES = ("body", "spatial")
-
-
-def rotation_angles(R: np.ndarray) -> np.ndarray:
-    """Rotation angles θ ∈ [0, π] of a stack of rotation matrices (..., 3, 3).
-
-    θ = atan2(½‖(R − Rᵀ)^∨‖, ½(tr R − 1)), from tr R = 1 + 2cos θ and R − Rᵀ = 2 sin θ [ω̂]
-    (Lynch & Park §3.2.3.3). Accurate near 0 and near π alike, unlike arccos of the trace;
-    and unlike :func:`qprr.lie.rotation_angle` it does not return 0 for an exact half-turn.
-    """
-    R = np.asarray(R, dtype=np.float64)
-    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
-    w = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
-                  R[..., 1, 0] - R[..., 0, 1]], axis=-1)
-    return np.arctan2(0.5 * np.linalg.norm(w, axis=-1), c)
-
-
-def _check_choice(value: str, valid: tuple[str, ...], name: str) -> str:
-    if value not in valid:
-        raise InputError(name, f"unknown {name} {value!r}; valid values are {list(valid)}.")
-    return value
 
 
 class Waypoints:
@@ -254,8 +235,8 @@ class Waypoints:
         Raises:
             InputError: For an unknown method/frame, or (``"log"``) a near-π step.
         """
-        _check_choice(method, METHODS, "method")
-        _check_choice(frame, FRAMES, "frame")
+        check_choice(method, METHODS, "method")
+        check_choice(frame, FRAMES, "frame")
         if method == "naive":
             return self._naive_twists(frame)
         logs = self._step_logs(frame)
@@ -333,4 +314,4 @@ def _check_rigid(poses: np.ndarray) -> None:
         lie.check_pose(poses[k], f"poses[{int(k)}]")
 
 
-__all__ = ["FRAMES", "METHODS", "PI_TOL", "Waypoints", "rotation_angles"]
+__all__ = ["METHODS", "PI_TOL", "Waypoints"]

@@ -421,7 +421,12 @@ def test_solver_failure_on_a_least_squares_qp_is_a_solver_error(variant):
     qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01)
     # ... so a failing backend must surface as the SolverError it is, not as infeasibility.
     with pytest.raises(qprr.SolverError):
-        qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01, solver=_FailingBackend())
+        qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01, solver=_FailingBackend(),
+                   fallback=False)
+    # With the default failure policy the exact fallback answers, and says so.
+    sol = qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01, solver=_FailingBackend())
+    assert sol.solver == "daqp"
+    assert sol.fallback.startswith("always_fails: ")
 
 
 def test_solver_failure_on_an_equality_qp_that_is_feasible_is_a_solver_error():
@@ -430,7 +435,7 @@ def test_solver_failure_on_an_equality_qp_that_is_feasible_is_a_solver_error():
     lim = qprr.JointLimits.from_robot(r)
     with pytest.raises(qprr.SolverError) as info:
         qprr.solve(J, 0.01 * np.ones(6), qprr.MoorePenrose(), limits=lim, q=r.home, dt=0.01,
-                   solver=_FailingBackend())
+                   solver=_FailingBackend(), fallback=False)
     assert info.value.solver == "always_fails"
 
 

@@ -13,7 +13,7 @@ import pytest
 
 import qprr
 from qprr import lie
-from qprr.waypoints import rotation_angles
+from qprr.lie import rotation_angles
 
 # A Panda configuration whose end-effector rotation angle is ≈ 1.42 rad: far from the half-turn
 # of the home pose, where rotation vectors wrap (so log vs naive shows the B(r) mismatch only).

@@ -23,9 +23,16 @@ from hypothesis import strategies as st
 import qprr
 from qprr import lie
 from qprr.backends import EXACT_BACKENDS
+from qprr.cross_check import ATOL, cross_check
 from qprr.fastpath import DaqpBackend
-from qprr.solve import cross_check_batch
 from qprr.stepper import Solutions, Stepper
+
+
+def cross_check_batch(v, J, xi, X, LB, UB, tol):
+    """(closed, deviation, tolerance, problems, active) of qprr.cross_check.cross_check."""
+    c = cross_check(v, J, xi, X, LB, UB, tol)
+    return c.closed, c.deviation, c.tolerance, c.problems, c.active
+
 
 DT = 0.01
 RHO = 0.05
@@ -243,7 +250,8 @@ def test_solve_uses_the_stepper_dt_and_settings():
     assert sol.closed_form is None and np.isnan(sol.deviation) and np.isnan(sol.tolerance)
     s = Stepper(r, qprr.Damped(rho=RHO), DT, tolerance=1e-5)
     ref = qprr.solve(J, xi, qprr.Damped(rho=RHO), tolerance=1e-5)
-    assert s.solve(J, xi).tolerance == ref.tolerance == 1e-5 * max(1, np.abs(ref.qdot).max())
+    assert s.solve(J, xi).tolerance == ref.tolerance == pytest.approx(
+        1e-5 * np.abs(ref.closed_form).max() + ATOL, rel=1e-12, abs=0)
 
 
 def test_a_backend_instance_is_used_as_is():
@@ -560,7 +568,7 @@ BAD = 7
 def _perturbed_run(policy: str, limits: qprr.JointLimits | None = None):
     r = robot("panda")
     xis = line_twists(r, r.home, (0.1, 0.05, -0.08), steps=20)
-    s = Stepper(r, qprr.Damped(rho=RHO), DT, limits=limits, solver=Perturbing(BAD),
+    s = Stepper(r, qprr.Damped(rho=RHO), DT, limits=limits, solver=Perturbing(BAD), fallback=False,
                 cross_check=policy)
     clean = Stepper(r, qprr.Damped(rho=RHO), DT, limits=limits).run(r.home, xis)
     return s, xis, clean
@@ -570,9 +578,13 @@ def _perturbed_run(policy: str, limits: qprr.JointLimits | None = None):
 def test_run_cross_check_raise(with_limits):
     lim = qprr.JointLimits.from_robot(robot("panda")) if with_limits else None
     s, xis, clean = _perturbed_run("raise", lim)
-    with pytest.raises(qprr.CrossCheckError) as info:
+    # A wrong answer fails its check, or (pushed beyond an active bound) the bound check.
+    with pytest.raises((qprr.CrossCheckError, qprr.SolverError)) as info:
         s.run(robot("panda").home, xis)
-    assert info.value.deviation > info.value.tolerance
+    if isinstance(info.value, qprr.CrossCheckError):
+        assert info.value.deviation > info.value.tolerance
+    else:
+        assert "beyond its bounds" in str(info.value)
     _assert_partial(info.value, BAD, (clean[0][:BAD + 1], clean[1].head(BAD)))
 
 
@@ -603,7 +615,7 @@ def test_rates_at_cross_check():
     qs = np.array([r.random_configuration(rng, margin=0.3) for _ in range(5)])
     xis = 0.3 * rng.standard_normal((5, 6))
     with pytest.raises(qprr.CrossCheckError) as info:
-        Stepper(r, qprr.Damped(rho=RHO), DT, solver=Perturbing(3)).rates_at(qs, xis)
+        Stepper(r, qprr.Damped(rho=RHO), DT, solver=Perturbing(3), fallback=False).rates_at(qs, xis)
     assert info.value.step == 3
     assert_rows(info.value.partial,
                 [Stepper(r, qprr.Damped(rho=RHO), DT).solve(r.jacobian(q), xi)
@@ -613,13 +625,14 @@ def test_rates_at_cross_check():
 def test_single_step_cross_check():
     r = robot("ur5e")
     J, xi = r.jacobian(r.home + 0.2), np.array([0.1, 0.0, -0.1, 0.2, 0.3, 0.0])
-    s = Stepper(r, qprr.Damped(rho=RHO), DT, solver=Perturbing(1))
+    s = Stepper(r, qprr.Damped(rho=RHO), DT, solver=Perturbing(1), fallback=False)
     s.solve(J, xi)
     with pytest.raises(qprr.CrossCheckError):
         s.solve(J, xi)
     s.solve(J, xi)  # a good answer again
 
-    s = Stepper(r, qprr.Damped(rho=RHO), DT, solver=Perturbing(0), cross_check="warn")
+    s = Stepper(r, qprr.Damped(rho=RHO), DT, solver=Perturbing(0), fallback=False,
+                cross_check="warn")
     with pytest.warns(qprr.CrossCheckWarning) as record:
         sol = s.solve(J, xi)
     assert len(record) == 1 and sol.deviation > sol.tolerance
@@ -627,7 +640,8 @@ def test_single_step_cross_check():
         warnings.simplefilter("error")
         s.solve(J, xi)
 
-    s = Stepper(r, qprr.Damped(rho=RHO), DT, solver=Perturbing(0), cross_check="off")
+    s = Stepper(r, qprr.Damped(rho=RHO), DT, solver=Perturbing(0), fallback=False,
+                cross_check="off")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         _, sol = s.step(r.home + 0.2, xi)
@@ -997,118 +1011,12 @@ def test_cross_check_batch_equals_checked_solve(kind, boxes):
         X_bad = X.copy()
         X_bad[k] *= 0.5
         _, dev, tol, problems, _ = cross_check_batch(v, J, xi, X_bad, LB, UB, 1e-8)
-        with pytest.raises(qprr.CrossCheckError, match="closed form violates") as info:
-            qprr.solve(J[k], xi[k], v, limits=lims[k], solver=Perturbing(0, 0.0, 0.5))
-        assert problems[k] and problems[k] in str(info.value)
+        with pytest.raises(qprr.CrossCheckError, match="deviates from the closed form") as info:
+            qprr.solve(J[k], xi[k], v, limits=lims[k], solver=Perturbing(0, 0.0, 0.5),
+                       fallback=False)
         assert dev[k] == pytest.approx(info.value.deviation, rel=1e-12)
-        assert [bool(p) for p in problems] == [i == k for i in range(len(sols))]
-
-
-# --- 11. DaqpBackend's kept buffers ---------------------------------------------------------
-
-
-def _box_problem(seed: int, n: int = 7):
-    rng = np.random.default_rng(seed)
-    J = rng.standard_normal((6, n))
-    qp = qprr.Damped(rho=0.1).qp(J, rng.standard_normal(6))
-    free = np.linalg.solve(qp.P, -qp.q)
-    lb, ub = -np.abs(free) * 2 - 0.1, np.abs(free) * 2 + 0.1
-    k = int(np.argmax(np.abs(free)))
-    (ub if free[k] > 0 else lb)[k] = 0.5 * free[k]  # one active bound
-    return qp.P, qp.q, lb, ub
-
-
-def test_kept_buffers_lifecycle():
-    fast = DaqpBackend()
-    assert fast.kept_buffers(7, True) is None  # nothing solved yet
-    P1, q1, lb1, ub1 = _box_problem(1)
-    r1 = fast.solve(P1, q1, None, None, lb1, ub1)
-    kept = fast.kept_buffers(7, True)
-    assert kept is not None
-    H, f, bounds = kept
-    assert H.shape == (7, 7) and f.shape == (7,) and bounds.shape == (2, 7)
-    np.testing.assert_array_equal(H, P1)
-    np.testing.assert_array_equal(f, q1)
-    np.testing.assert_array_equal(bounds, [lb1, ub1])
-    assert fast.kept_buffers(7, False) is None and fast.kept_buffers(6, True) is None
-    assert not np.shares_memory(H, P1)  # the backend's own arrays
-
-    P2, q2, lb2, ub2 = _box_problem(2)
-    H[...], f[...], bounds[0], bounds[1] = P2, q2, lb2, ub2
-    res = fast.solve_kept()
-    ref = DaqpBackend().solve(P2, q2, None, None, lb2, ub2)
-    np.testing.assert_allclose(res.x, ref.x, rtol=0, atol=1e-12)
-    assert res.extras["warm"] and not res.extras["retried"]
-    assert (fast.builds, fast.updates) == (1, 1)
-    assert not np.allclose(res.x, r1.x)
-    # solve_trusted on a problem that fits: through the same buffers, the same answer.
-    res3 = fast.solve_trusted(P1, q1, None, None, lb1, ub1)
-    np.testing.assert_allclose(res3.x, r1.x, rtol=0, atol=1e-12)
-    assert fast.kept_buffers(7, True)[0] is H
-    fast.reset()
-    assert fast.kept_buffers(7, True) is None
-    # An equality-constrained model keeps no buffers for this use.
-    fast.solve(np.eye(7), np.zeros(7), np.ones((1, 7)), np.ones(1), lb1, ub1)
-    assert fast.kept_buffers(7, True) is None
-
-
-class FlakyModel:
-    """The kept daqp.Model, whose solve number ``fail_at`` (0-based) reports an iteration
-    limit (the pattern of tests/test_fastpath.py::test_retry_only_after_a_warm_failure)."""
-
-    def __init__(self, model, fail_at: int = 0, n: int = 7) -> None:
-        self.model = model
-        self.fail_at = fail_at
-        self.n = n
-        self.calls = 0
-
-    def update(self, **kwargs):
-        return self.model.update(**kwargs)
-
-    def solve(self):
-        self.calls += 1
-        if self.calls - 1 == self.fail_at:
-            return np.full(self.n, np.nan), 0.0, -4, {}
-        return self.model.solve()
-
-
-def test_solve_kept_retries_on_a_fresh_model():
-    fast = DaqpBackend()
-    P1, q1, lb1, ub1 = _box_problem(3)
-    fast.solve(P1, q1, None, None, lb1, ub1)
-    H, f, bounds = fast.kept_buffers(7, True)
-    flaky = fast._model = FlakyModel(fast._model)
-    P2, q2, lb2, ub2 = _box_problem(4)
-    H[...], f[...], bounds[0], bounds[1] = P2, q2, lb2, ub2
-    res = fast.solve_kept()
-    assert flaky.calls == 1
-    assert res.extras["retried"] and not res.extras["warm"]
-    assert fast._model is not flaky  # rebuilt
-    assert (fast.builds, fast.updates) == (2, 0)
-    np.testing.assert_allclose(res.x, DaqpBackend().solve(P2, q2, None, None, lb2, ub2).x,
-                               rtol=0, atol=1e-12)
-    # The rebuilt model has its own buffers, holding the retried problem.
-    H2, _, b2 = fast.kept_buffers(7, True)
-    assert H2 is not H
-    np.testing.assert_array_equal(H2, P2)
-    np.testing.assert_array_equal(b2, [lb2, ub2])
-
-
-def test_run_survives_a_failed_warm_solve():
-    """A kept model that fails mid-run is rebuilt, and the run continues on the new model's
-    buffers with the same answers as a clean run."""
-    r = robot("panda")
-    lim = qprr.JointLimits.from_robot(r)
-    xis = line_twists(r, r.home, (0.1, 0.05, -0.08), steps=30)
-    clean_Q, clean = Stepper(r, qprr.Damped(rho=RHO), DT, limits=lim).run(r.home, xis)
-    fast = DaqpBackend()
-    s = Stepper(r, qprr.Damped(rho=RHO), DT, limits=lim, solver=fast)
-    s.rates(r.home, xis[0])  # a kept model of the run's structure
-    flaky = fast._model = FlakyModel(fast._model, fail_at=5)
-    Q, sols = s.run(r.home, xis)
-    assert flaky.calls == 6 and fast._model is not flaky
-    np.testing.assert_allclose(Q, clean_Q, rtol=0, atol=1e-12)
-    assert_rows(sols, [clean[k] for k in range(len(clean))])
+        flagged = (dev > tol) | np.array([bool(p) for p in problems])
+        assert flagged.tolist() == [i == k for i in range(len(sols))]
 
 
 @pytest.mark.parametrize("chunk", [3, 5, 7, 8, 64])
@@ -1126,7 +1034,7 @@ def test_runs_are_checked_chunk_by_chunk(monkeypatch: pytest.MonkeyPatch, chunk:
     assert_rows(sols, [clean[1][i] for i in range(len(xis))])
     rates = Stepper(r, qprr.Damped(rho=RHO), DT, limits=lim).rates_at(clean[0][:-1], xis)
     np.testing.assert_array_equal(rates.qdot, clean[1].qdot)
-    s = Stepper(r, qprr.Damped(rho=RHO), DT, limits=lim, solver=Perturbing(BAD))
-    with pytest.raises(qprr.CrossCheckError) as info:
+    s = Stepper(r, qprr.Damped(rho=RHO), DT, limits=lim, solver=Perturbing(BAD), fallback=False)
+    with pytest.raises((qprr.CrossCheckError, qprr.SolverError)) as info:
         s.run(r.home, xis)
     _assert_partial(info.value, BAD, (clean[0][:BAD + 1], clean[1].head(BAD)))

@@ -12,8 +12,9 @@ from hypothesis import strategies as st
 
 from qprr import lie
 from qprr.errors import InputError, NotRigidTransformError
+from qprr.lie import rotation_angles
 from qprr.paths import Circle, StraightLine
-from qprr.waypoints import Waypoints, rotation_angles
+from qprr.waypoints import Waypoints
 
 R0 = rot((0.3, -0.5, 0.8), 1.1)
 G0 = pose(R0, (0.4, 0.1, 0.6))

@@ -14,8 +14,8 @@ from matplotlib.figure import Figure
 from scipy.spatial.transform import Rotation
 
 import qprr
+from qprr.lie import rotation_angles
 from qprr.plot import plot_task_error, save_figure
-from qprr.waypoints import rotation_angles
 
 FIGURE = Path(__file__).resolve().parents[1] / "figures" / "log_vs_naive.png"
 

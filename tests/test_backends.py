@@ -10,16 +10,16 @@ import pytest
 
 import qprr
 import qprr.demo
-from qprr.backends import QpsolversBackend
-from qprr.errors import InfeasibleError, SolverError
-from qprr.fastpath import (
+from qprr.backends import (
     FAST_BACKENDS,
     DaqpBackend,
     FastBackend,
     OsqpBackend,
     ProxqpBackend,
+    QpsolversBackend,
     fast_backend,
 )
+from qprr.errors import InfeasibleError, SolverError
 
 RHO = 0.05
 STEPS = 50
@@ -375,17 +375,17 @@ def test_resolved_rate_reuses_one_backend(name: str, robots: dict[str, qprr.Robo
 def test_osqp_tolerances_per_problem(monkeypatch: pytest.MonkeyPatch) -> None:
     """eps_abs/eps_rel from osqp_tolerances at setup and on every update; the residual check
     gets the tolerances OSQP ran with. With settings you pass, they are used as is."""
-    from qprr import fastpath
+    import qprr.backends.osqp as osqp_module
     from qprr.backends import ACCURATE_SETTINGS, osqp_tolerances
 
     checked: list[dict[str, float]] = []
-    real_check = fastpath._osqp_check
+    real_check = osqp_module.osqp_residual_check
 
-    def spy(sol, settings, *args):
+    def spy(info, settings, *args):
         checked.append(dict(settings))
-        return real_check(sol, settings, *args)
+        return real_check(info, settings, *args)
 
-    monkeypatch.setattr(fastpath, "_osqp_check", spy)
+    monkeypatch.setattr(osqp_module, "osqp_residual_check", spy)
     fast = OsqpBackend()
     assert fast.per_problem_tolerances
     for k, (J, xi) in enumerate(_walk(15, steps=4)):
@@ -443,14 +443,13 @@ def test_osqp_polished_point_with_large_residuals_raises(robots: dict[str, qprr.
 @pytest.mark.skipif(not (_installed("proxqp") and _installed("piqp")),
                     reason="needs proxqp, piqp")
 def test_native_settings_reach_the_solvers() -> None:
-    """ACCURATE_SETTINGS (ProxQP's default_rho, PIQP's rho_init, eps_duality_gap_rel) and
-    NATIVE_SETTINGS are set on the native models, and stay set through updates."""
-    from qprr.backends import ACCURATE_SETTINGS
-    from qprr.fastpath import NATIVE_SETTINGS, PiqpBackend
+    """ACCURATE_SETTINGS (ProxQP's default_rho, PIQP's rho_init, eps_dual_inf, the caps) are set
+    on the native models, and stay set through updates."""
+    from qprr.backends import ACCURATE_SETTINGS, PiqpBackend
 
     walk = _walk(16, steps=2)
     for backend in (ProxqpBackend(), PiqpBackend()):
-        want = {**ACCURATE_SETTINGS[backend.name], **NATIVE_SETTINGS[backend.name]}
+        want = dict(ACCURATE_SETTINGS[backend.name])
         assert backend.settings == want
         for J, xi in walk:
             qp = qprr.Damped(rho=1e-3).qp(J, xi)

@@ -1,0 +1,111 @@
+"""The backend interface: one QP in, one checked primal solution (or a SolverError) out.
+
+Every backend solves
+
+    min ½xᵀPx + qᵀx  s.t.  Ax = b,  lb ≤ x ≤ ub
+
+and raises :class:`~qprr.errors.SolverError` rather than return an answer it did not find:
+:func:`checked_result` turns whatever a solver gave back (None, an x of None, a wrong shape,
+NaN or inf) into a SolverError, in one place for every backend.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from qprr.backends.settings import EXACT_BACKENDS
+from qprr.errors import SolverError
+
+
+@dataclass
+class BackendResult:
+    """What a backend returns: the primal solution and what the solver said about it.
+
+    Attributes:
+        x: The primal solution (n,), finite.
+        status: ``"solved"``.
+        solve_time: Seconds spent in the backend.
+        extras: Multipliers (``z_box``, ``y``), iterations, and the state flags ``warm``
+            (served by a kept model) and ``retried`` (a fresh model after a failed warm call).
+    """
+
+    x: np.ndarray
+    status: str
+    solve_time: float
+    extras: dict[str, Any] = field(default_factory=dict)
+
+
+def checked_result(name: str, x: Any, n: int) -> np.ndarray:
+    """``x`` as a finite float64 vector of length n, or SolverError saying what came back."""
+    if x is None:
+        raise SolverError(name, "returned no solution (None)")
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise SolverError(name, f"returned a non-numeric solution {x!r}") from None
+    if a.shape != (n,):
+        raise SolverError(name, f"returned a solution of shape {a.shape}, expected ({n},)")
+    if not np.isfinite(a).all():
+        raise SolverError(name, "returned a solution with NaN or inf")
+    return a
+
+
+class Backend:
+    """A QP backend. Subclasses implement :meth:`solve`; instances may keep state between calls.
+
+    Attributes:
+        name: The qpsolvers name of the solver.
+        settings: Keyword settings passed to the solver.
+        exact: True when the backend solves these small dense QPs to machine precision.
+        tolerance: Default relative cross-check tolerance on max |θ̇_QP − θ̇_closed|.
+    """
+
+    name: str = "backend"
+    settings: dict[str, Any]
+
+    @property
+    def exact(self) -> bool:
+        return self.name in EXACT_BACKENDS
+
+    @property
+    def tolerance(self) -> float:
+        return 1e-8 if self.exact else 1e-6
+
+    def solve(
+        self,
+        P: np.ndarray,
+        q: np.ndarray,
+        A: np.ndarray | None,
+        b: np.ndarray | None,
+        lb: np.ndarray | None,
+        ub: np.ndarray | None,
+        initvals: np.ndarray | None = None,
+    ) -> BackendResult:
+        raise NotImplementedError
+
+    def solve_trusted(
+        self,
+        P: np.ndarray,
+        q: np.ndarray,
+        A: np.ndarray | None,
+        b: np.ndarray | None,
+        lb: np.ndarray | None,
+        ub: np.ndarray | None,
+        initvals: np.ndarray | None = None,
+    ) -> BackendResult:
+        """:meth:`solve` for inputs qprr has already checked (float64 arrays of consistent
+        shapes, A and b both set or both None, lb and ub both set or both None, lb ≤ ub); a
+        backend may skip its own input checks here. By default it is :meth:`solve`."""
+        return self.solve(P, q, A, b, lb, ub, initvals)
+
+    def reset(self) -> None:
+        """Forget any state kept between calls (a new problem structure follows)."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"
+
+
+__all__ = ["Backend", "BackendResult", "checked_result"]

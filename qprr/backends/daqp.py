@@ -1,0 +1,105 @@
+"""DAQP through ``daqp.Model``: set up once, then updated; it starts from the last active set."""
+
+from __future__ import annotations
+
+from ctypes import c_int
+from typing import Any
+
+import numpy as np
+
+from qprr.backends.native import FastBackend
+from qprr.errors import SolverError
+
+#: DAQP exit flags (daqp/include/constants.h).
+_DAQP_EXITFLAGS = {
+    1: "optimal",
+    2: "soft optimal",
+    -1: "infeasible",
+    -2: "cycling",
+    -3: "unbounded",
+    -4: "iteration limit",
+    -5: "nonconvex",
+    -6: "overdetermined initial active set",
+}
+
+
+class DaqpBackend(FastBackend):
+    """DAQP through ``daqp.Model``: set up once, then updated; starts from the last active set.
+
+    Constraints are DAQP's simple bounds (the box, first) followed by the rows of A with sense
+    5 (equality), kept in buffers owned by the backend (DAQP's workspace points into them).
+    """
+
+    name = "daqp"
+    module = "daqp"
+
+    def _setup(self, P, q, A, b, lb, ub) -> None:
+        n = q.shape[0]
+        self._ms = ms = n if lb is not None else 0
+        meq = 0 if A is None else A.shape[0]
+        self._H = np.array(P, order="C")
+        self._f = q.copy()
+        self._A = np.array(A, order="C") if A is not None else np.zeros((0, n))
+        self._bounds = np.empty((2, ms + meq))  # rows (lower, upper)
+        self._bl, self._bu = self._bounds[0], self._bounds[1]
+        self._fill_bounds(b, lb, ub)
+        sense = np.zeros(ms + meq, dtype=c_int)
+        sense[ms:] = 5
+        model = self._native.Model()
+        if self.settings:
+            model.settings = dict(self.settings)
+        exitflag, _ = model.setup(self._H, self._f, self._A, self._bu, self._bl, sense)
+        if exitflag < 0:
+            raise SolverError(self.name, f"setup failed (exitflag {exitflag}: "
+                                         f"{_DAQP_EXITFLAGS.get(exitflag, 'unknown')})")
+        self._model = model
+
+    def _fill_bounds(self, b, lb, ub) -> None:
+        ms = self._ms
+        if ms:  # DAQP takes ±1e20 and ±inf alike (its own infinity is 1e30)
+            self._bu[:ms] = ub
+            self._bl[:ms] = lb
+        if b is not None:
+            self._bu[ms:] = b
+            self._bl[ms:] = b
+
+    def _update(self, P, q, A, b, lb, ub) -> None:
+        self._fill(P, q, A, b, lb, ub)
+        self._push()
+
+    def _fill(self, P, q, A, b, lb, ub) -> None:
+        """Copy a problem of the kept structure into the buffers the model reads."""
+        self._H[...] = P
+        self._f[...] = q
+        self._fill_bounds(b, lb, ub)
+        if A is not None:
+            self._A[...] = A
+
+    def _push(self) -> None:
+        """Update the kept model from its buffers (DAQP refactors H); SolverError on failure."""
+        if len(self._A):
+            exitflag = self._model.update(H=self._H, f=self._f, A=self._A, bupper=self._bu,
+                                          blower=self._bl)
+        elif self._ms:
+            exitflag = self._model.update(H=self._H, f=self._f, bupper=self._bu,
+                                          blower=self._bl)
+        else:  # no constraint: daqp's update indexes bupper[0] when given empty bounds
+            exitflag = self._model.update(H=self._H, f=self._f)
+        if exitflag is not None and exitflag < 0:
+            raise SolverError(self.name, f"update failed (exitflag {exitflag}: "
+                                         f"{_DAQP_EXITFLAGS.get(exitflag, 'unknown')})")
+
+    def _solve(self, initvals):
+        x, _, exitflag, info = self._model.solve()
+        if exitflag != 1:
+            raise SolverError(self.name, f"not solved (exitflag {exitflag}: "
+                                         f"{_DAQP_EXITFLAGS.get(exitflag, 'unknown')})")
+        return x, self._extras(info)
+
+    def _extras(self, info: dict[str, Any]) -> dict[str, Any]:
+        lam = info["lam"]  # DAQP returns new arrays on every solve: views are safe to keep
+        ms = self._ms
+        return {"z_box": lam[:ms], "y": lam[ms:], "iterations": info.get("iterations")}
+
+
+__all__ = ["DaqpBackend"]

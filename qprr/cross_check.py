@@ -1,0 +1,224 @@
+"""The cross-check: every QP answer against the closed form of the same objective, K at a time.
+
+For each of K solved QPs (K = 1 for one :func:`qprr.solve`) the reference is the variant's
+closed form J^† ξ when no bound is active; with bounds, the joints the QP put at a bound are
+fixed there and the reference is the closed form of the same objective on the free joints
+(:meth:`~qprr.variants.Variant.closed_form_restricted`). That active set is certified by KKT —
+a free joint beyond its bound joins it, a fixed joint whose multiplier has the wrong sign
+leaves it — in a few rounds of a primal–dual active-set method started from the QP's own set,
+so that an iterative solver stopping just short of a bound is judged against the right formula.
+Rows that share an active set share one batched closed form per round.
+
+The tolerance is relative, tol·‖θ̇_closed‖∞ + :data:`ATOL`. When the answers differ by more,
+it is raised to what round-off allows, 10·ε·cond(P) relative — but never beyond
+:data:`MAX_RELATIVE` (1e-6): a problem so ill-conditioned that no backend could be verified to
+that is reported as one the check cannot decide, not accepted.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from qprr.errors import CrossCheckError, CrossCheckWarning
+from qprr.variants import Variant
+
+#: Absolute part of the tolerance (for answers that are 0 or nearly so).
+ATOL = 1e-13
+
+#: The loosest relative tolerance the conditioning floor may reach before the check refuses to
+#: decide.
+MAX_RELATIVE = 1e-6
+
+_EPS = float(np.finfo(float).eps)
+
+
+@dataclass
+class Check:
+    """The cross-check of K answers, one row (or entry) each.
+
+    Attributes:
+        closed: The references (K×n).
+        deviation: max |θ̇ − reference| per row (task space, max |J(θ̇ − reference)|, where the
+            minimizer is unique only there).
+        tolerance: The absolute tolerance of each row.
+        problems: Why a row failed besides its deviation ("" when it did not).
+        active: The certified active set (K×n).
+    """
+
+    closed: np.ndarray
+    deviation: np.ndarray
+    tolerance: np.ndarray
+    problems: list[str]
+    active: np.ndarray
+
+    def failed(self) -> np.ndarray:
+        """Indices of the rows that fail (deviation beyond tolerance, or a problem)."""
+        flagged = np.array([bool(p) for p in self.problems], dtype=bool)
+        return np.flatnonzero((self.deviation > self.tolerance) | flagged)
+
+    def error(self, k: int, solver: str) -> CrossCheckError:
+        """The CrossCheckError of row k."""
+        return CrossCheckError(float(self.deviation[k]), float(self.tolerance[k]), solver,
+                               self.problems[k])
+
+
+def active_mask(x: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None,
+                tol: float) -> np.ndarray:
+    """Joints within tol·max(1, ‖x_k‖∞) of a bound, for one answer (n,) or a stack (K×n)."""
+    if lb is None or ub is None:
+        return np.zeros(x.shape, dtype=bool)
+    scale = tol * np.maximum(1.0, np.abs(x).max(axis=-1, keepdims=True))
+    return (x <= lb + scale) | (x >= ub - scale)
+
+
+def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
+                lb: np.ndarray | None, ub: np.ndarray | None, tol: float,
+                floor: bool = True) -> Check:
+    """Check K answers x (K×n) of the variant's QP at J (K×m×n), ξ (K×m) with boxes lb, ub
+    (K×n, or None) against the closed form (see the module docstring).
+
+    Args:
+        variant: The variant all K were solved with.
+        J: Jacobians (K×m×n), body or spatial.
+        xi: Twists (K×m) in the same frame.
+        x: The QP answers (K×n).
+        lb: Lower bounds of the boxes (K×n), or None.
+        ub: Upper bounds (K×n), or None.
+        tol: Relative tolerance (the backend's, or the one the caller chose).
+        floor: Raise a failing row's tolerance to the conditioning floor (not when the caller
+            chose the tolerance).
+    """
+    K, n = x.shape
+    box = lb is not None and ub is not None
+    closed = np.zeros((K, n))
+    problems = [""] * K
+    if box:
+        # A joint counts as at a bound within a tenth of the deviation's tolerance (the KKT
+        # rounds below correct a joint an iterative solver left just short of its bound).
+        s = 0.1 * tol * np.abs(x).max(axis=1, keepdims=True) + ATOL
+        at_upper = x >= ub - s
+        at_lower = (x <= lb + s) & ~at_upper
+        slack = 1e-3 * s
+    else:
+        at_upper = at_lower = np.zeros((K, n), dtype=bool)
+        slack = np.zeros((K, 1))
+    pending = np.ones(K, dtype=bool)
+    for _ in range(2 * n + 2):
+        rows = np.flatnonzero(pending)
+        if not rows.size:
+            break
+        _references(variant, J, xi, rows, at_lower, at_upper, lb, ub, closed, problems)
+        if not box:
+            break
+        ref, free = closed[rows], ~(at_lower[rows] | at_upper[rows])
+        over = (ref > ub[rows] + slack[rows]) & free
+        under = (ref < lb[rows] - slack[rows]) & free
+        wrong_lo, wrong_hi = _wrong_multipliers(variant, J[rows], xi[rows], ref,
+                                                at_lower[rows], at_upper[rows], tol)
+        bad = over | under | wrong_lo | wrong_hi
+        done = ~bad.any(axis=1) | np.array([bool(problems[k]) for k in rows], dtype=bool)
+        pending[rows[done]] = False
+        for i in np.flatnonzero(~done):
+            k = rows[i]
+            problems[k] = ("the QP's active set is not optimal (joints "
+                           f"{np.flatnonzero(bad[i]).tolist()})")
+        at_upper[rows] = (at_upper[rows] & ~wrong_hi) | over
+        at_lower[rows] = (at_lower[rows] & ~wrong_lo) | under
+        for k in rows[done]:
+            if problems[k].startswith("the QP's active set"):
+                problems[k] = ""
+    diff = np.abs(x - closed)
+    deviation = diff.max(axis=1) if n else np.zeros(K)
+    for k in range(K):
+        if not variant.strictly_convex(J[k]):  # the minimizer is unique only in task space
+            deviation[k] = float(np.abs(J[k] @ (x[k] - closed[k])).max())
+    deviation[[bool(p) and "singular" in p for p in problems]] = np.inf
+    scale = np.abs(closed).max(axis=1) if n else np.zeros(K)
+    atol = ATOL if floor else 0.0  # a tolerance the caller chose is taken as it is
+    tolerance = tol * scale + atol
+    if floor:
+        for k in np.flatnonzero(deviation > tolerance):
+            rel = 10.0 * _EPS * variant.condition_bound(J[k])
+            if rel > tol:
+                tolerance[k] = min(rel, MAX_RELATIVE) * scale[k] + atol
+                if rel > MAX_RELATIVE and deviation[k] > tolerance[k] and not problems[k]:
+                    problems[k] = (
+                        f"the check cannot decide: cond(P) ≈ {rel / (10 * _EPS):.1e}, so no "
+                        f"backend's answer can be verified to better than {rel:.0e} relative; "
+                        "the problem is numerically rank-deficient whatever rcond says: use "
+                        "qprr.Damped(rho=...) or a larger rcond")
+    return Check(closed, deviation, tolerance, problems, at_lower | at_upper)
+
+
+def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, rows: np.ndarray,
+                at_lower: np.ndarray, at_upper: np.ndarray, lb: np.ndarray | None,
+                ub: np.ndarray | None, closed: np.ndarray, problems: list[str]) -> None:
+    """closed[rows] = the closed form with each row's active joints fixed at their bounds, one
+    batched call per active set shared by several rows."""
+    act = at_lower[rows] | at_upper[rows]
+    if len(rows) == 1:
+        groups = [(act[0], rows)]
+    else:
+        patterns, inverse = np.unique(act, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        groups = [(p, rows[inverse == i]) for i, p in enumerate(patterns)]
+    for pattern, members in groups:
+        try:
+            if not pattern.any():
+                closed[members] = variant.closed_form_batch(J[members], xi[members])
+                continue
+            fixed = np.where(at_upper[members], ub[members], lb[members])[:, pattern]
+            for i, k in enumerate(members):
+                closed[k] = variant.closed_form_restricted(J[k], xi[k], ~pattern, fixed[i])
+        except np.linalg.LinAlgError:
+            for k in members:
+                problems[k] = "the closed form is singular (the Jacobian lost rank)"
+                closed[k] = 0.0
+        bad = ~np.isfinite(closed[members]).all(axis=1)
+        for k in members[bad]:
+            problems[k] = "the closed form is singular (the Jacobian lost rank)"
+            closed[k] = 0.0
+
+
+def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.ndarray,
+                       at_lower: np.ndarray, at_upper: np.ndarray,
+                       tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """KKT sign check of K rows: ∇f − Aᵀλ = μ ≥ 0 at lower bounds and ≤ 0 at upper bounds."""
+    active = at_lower | at_upper
+    some = active.any(axis=1)
+    wrong_lo = np.zeros_like(active)
+    wrong_hi = np.zeros_like(active)
+    if not some.any():
+        return wrong_lo, wrong_hi
+    idx = np.flatnonzero(some)
+    g = variant.gradient_batch(J[idx], xi[idx], ref[idx])
+    if variant.equality_constrained:
+        for i, k in enumerate(idx):
+            if J.shape[1] < J.shape[2]:  # fat J: the rows of Jθ̇ = ξ carry multipliers λ
+                free = ~active[k]
+                Jk = J[k][:, free] if free.any() else J[k]
+                gk = g[i][free] if free.any() else g[i]
+                lam = np.linalg.lstsq(Jk.T, gk, rcond=None)[0]
+                g[i] = g[i] - J[k].T @ lam
+    slack = tol * np.maximum(1.0, np.abs(g).max(axis=1, keepdims=True))
+    wrong_lo[idx] = at_lower[idx] & (g < -slack)
+    wrong_hi[idx] = at_upper[idx] & (g > slack)
+    return wrong_lo, wrong_hi
+
+
+def report(err: CrossCheckError, policy: str) -> None:
+    """Raise ``err`` (policy ``"raise"``) or warn with its message (``"warn"``), the warning
+    pointing at the first caller outside qprr."""
+    if policy == "raise":
+        raise err
+    level, frame = 1, sys._getframe()
+    while frame is not None and frame.f_globals.get("__name__", "").partition(".")[0] == "qprr":
+        frame, level = frame.f_back, level + 1
+    warnings.warn(str(err), CrossCheckWarning, stacklevel=level)
+
+
+__all__ = ["ATOL", "MAX_RELATIVE", "Check", "active_mask", "cross_check", "report"]

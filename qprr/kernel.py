@@ -1,0 +1,255 @@
+"""The step kernel: one QP assembly, one backend call, one cross-check, one failure policy.
+
+Every entry point — :func:`qprr.solve`, :class:`qprr.Stepper` (``step``, ``run``,
+``rates_at``), :func:`qprr.resolved_rate` with every integrator, :func:`qprr.ik`,
+:func:`qprr.waypoint_ik` and ``qprr compare`` — goes through a :class:`Kernel`:
+
+1. the box: the intersection of every constraint's bounds on θ̇ at (q, Δt)
+   (:meth:`Kernel.box`; an empty intersection is an :class:`~qprr.errors.InfeasibleError`
+   naming the joints);
+2. the QP of the objective (the variant), solved by the backend (:meth:`Kernel.solve`), whose
+   answer must lie within the box (an answer beyond it is a solver failure);
+3. the cross-check against the closed form (:func:`qprr.cross_check.cross_check`), K answers at
+   a time;
+4. the failure policy: an answer the backend refused, or one that failed its check, is retried
+   on the exact backends of :data:`~qprr.backends.FALLBACKS` (daqp, quadprog) and, when one of
+   them passes, returned with ``Solution.fallback`` saying why; otherwise the first error is
+   raised. A problem that has no solution raises :class:`~qprr.errors.InfeasibleError` at once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linprog
+
+from qprr.backends import FALLBACKS, Backend, BackendResult, backend
+from qprr.cross_check import Check, active_mask, cross_check, report
+from qprr.errors import CrossCheckError, InfeasibleError, InputError, QprrError, SolverError
+from qprr.limits import JointLimits
+from qprr.solution import Solution, Solutions
+from qprr.variants import Variant
+
+#: Slack of the explicit bound check after a solve, relative to max(1, |bound|).
+BOUND_SLACK = 1e-9
+
+
+def as_constraints(limits: Any, n: int) -> list[JointLimits]:
+    """``limits`` (None, one constraint or a sequence of them) as a list of constraints on n
+    joints, or InputError. A constraint is anything with ``n``, ``bounded``, ``joint_name(i)``
+    and ``rate_bounds(q, dt, out)`` (see :class:`~qprr.limits.JointLimits`)."""
+    if limits is None:
+        return []
+    items = list(limits) if isinstance(limits, Sequence) and not isinstance(limits, str) \
+        else [limits]
+    for c in items:
+        if not all(hasattr(c, a) for a in ("n", "bounded", "joint_name", "rate_bounds")):
+            raise InputError("limits", f"expected qprr.JointLimits (or a constraint with n, "
+                                       f"bounded, joint_name, rate_bounds), got {c!r}.")
+        if c.n != n:
+            raise InputError("limits", f"has {c.n} joints but the problem has {n}.")
+    return items
+
+
+def euler(q: np.ndarray, h: float, qdot: np.ndarray) -> np.ndarray:
+    """θ_{k+1} = θ_k + Δt θ̇_k (the notes' first-order update)."""
+    return q + h * qdot
+
+
+class Kernel:
+    """One resolved-rate QP (objective + constraints) on one backend, checked (module doc).
+
+    Args:
+        variant: The objective.
+        constraints: Constraints on θ̇ (see :func:`as_constraints`).
+        solver: The backend (instance kept: it may keep a native model between calls).
+        n: Number of joints.
+        cross_check: ``"raise"``, ``"warn"`` or ``"off"``.
+        tolerance: Relative cross-check tolerance; None for the backend's (then the
+            conditioning floor applies).
+        fallback: Apply the failure policy (retry on the exact backends).
+    """
+
+    def __init__(self, variant: Variant, constraints: list[JointLimits], solver: Backend, n: int,
+                 *, cross_check: str = "raise", tolerance: float | None = None,
+                 fallback: bool = True) -> None:
+        self.variant, self.constraints, self.backend, self.n = variant, constraints, solver, n
+        self.policy = cross_check
+        self.tolerance = tolerance
+        self.fallback = fallback
+        self.bounded = any(c.bounded for c in constraints)
+        self._fallbacks: dict[str, Backend] = {}
+
+    @property
+    def tol(self) -> float:
+        """The relative cross-check tolerance in force."""
+        return self.backend.tolerance if self.tolerance is None else self.tolerance
+
+    # --- 1. the box ------------------------------------------------------------------------
+
+    def box(self, q: np.ndarray | None, dt: float | None,
+            out: np.ndarray | None = None) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """lb ≤ θ̇ ≤ ub: the intersection of the constraints' boxes at (q, dt), in ``out``
+        (2×n) when given; (None, None) without constraints."""
+        if not self.constraints:
+            return None, None
+        first, *rest = self.constraints
+        if q is None or dt is None:
+            lb, ub = first.bounds(q, dt)  # raises the InputError that says what is missing
+            if out is not None:
+                out[0], out[1] = lb, ub
+                lb, ub = out[0], out[1]
+        else:
+            lb, ub = first.rate_bounds(q, dt, out=out)
+        for c in rest:
+            lo, hi = c.rate_bounds(q, dt)
+            np.maximum(lb, lo, out=lb)
+            np.minimum(ub, hi, out=ub)
+        if rest and (lb > ub).any():
+            bad = np.flatnonzero(lb > ub)
+            names = [first.joint_name(i) for i in bad]
+            raise InfeasibleError(
+                "the joint constraints leave no feasible rate for "
+                + ", ".join(f"{names[j]} ([{lb[i]:.4g}, {ub[i]:.4g}] rad/s)"
+                            for j, i in enumerate(bad))
+                + ": loosen one of them.", names, np.stack([lb[bad], ub[bad]], axis=1))
+        return lb, ub
+
+    # --- 2. the QP through the backend -----------------------------------------------------
+
+    def solve(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
+              ub: np.ndarray | None, solver: Backend | None = None) -> BackendResult:
+        """The variant's QP with the box through the backend (or ``solver``), unchecked; the
+        answer lies within the box. Raises SolverError, InfeasibleError."""
+        solver = self.backend if solver is None else solver
+        qp = self.variant.qp(J, xi)
+        P = qp.P if qp.P.flags.writeable else qp.P.copy()
+        box = lb is not None and self.bounded
+        try:
+            result = solver.solve_trusted(P, qp.q, qp.A, qp.b, lb if box else None,
+                                          ub if box else None)
+            if box:
+                _within(solver.name, result.x, lb, ub)
+            return result
+        except SolverError:
+            if qp.A is not None and box and not _feasible(J, xi, lb, ub):
+                raise self._infeasible(J, xi, lb, ub) from None
+            raise
+
+    # --- 3. the check ----------------------------------------------------------------------
+
+    def check(self, J: np.ndarray, xi: np.ndarray, X: np.ndarray, LB: np.ndarray | None,
+              UB: np.ndarray | None, T: np.ndarray, solver: str | None = None,
+              fallback: tuple[str | None, ...] | None = None) -> tuple[Solutions, Check | None]:
+        """K answers X (K×n) at J (K×m×n), ξ (K×m) as :class:`Solutions`, cross-checked
+        unless the policy is off (then the Check is None)."""
+        r = np.einsum("kij,kj->ki", J, X) - xi
+        residual = np.sqrt(np.einsum("ki,ki->k", r, r))
+        name = self.backend.name if solver is None else solver
+        if self.policy == "off":
+            nan = np.full(len(X), np.nan)
+            return Solutions(X, None, nan, nan.copy(), active_mask(X, LB, UB, self.tol),
+                             residual, T, name, LB, UB, fallback), None
+        chk = cross_check(self.variant, J, xi, X, LB, UB, self.tol,
+                          floor=self.tolerance is None)
+        return Solutions(X, chk.closed, chk.deviation, chk.tolerance, chk.active, residual, T,
+                         name, LB, UB, fallback), chk
+
+    # --- 4. one problem, with the failure policy -------------------------------------------
+
+    def solve_checked(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
+                      ub: np.ndarray | None) -> Solution:
+        """One problem: solve, check, and on a refusal or a failed check the exact fallback."""
+        try:
+            result = self.solve(J, xi, lb, ub)
+        except InfeasibleError:
+            raise
+        except SolverError as err:
+            return self.fall_back(J, xi, lb, ub, err)
+        sol, chk = self._one(J, xi, result, lb, ub, self.backend.name)
+        if chk is not None and chk.failed().size:
+            err = chk.error(0, self.backend.name)
+            try:
+                return self.fall_back(J, xi, lb, ub, err)
+            except QprrError:
+                report(err, self.policy)  # raises (policy "raise"), or warns
+        return sol
+
+    def _one(self, J, xi, result, lb, ub, name, fallback=None) -> tuple[Solution, Check | None]:
+        sols, chk = self.check(J[None], xi[None], result.x[None],
+                               None if lb is None else lb[None], None if ub is None else ub[None],
+                               np.array([result.solve_time]), name,
+                               None if fallback is None else (fallback,))
+        return sols[0], chk
+
+    def fall_back(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
+                  ub: np.ndarray | None, err: QprrError) -> Solution:
+        """The failure policy for an answer that failed with ``err``: the first exact
+        fallback whose answer passes its check, or ``err`` raised."""
+        if not self.fallback:
+            raise err
+        reason = f"{self.backend.name}: {err}"
+        for name in FALLBACKS:
+            if name == self.backend.name and err.__class__ is not CrossCheckError:
+                continue  # the same backend already failed (and retried on a fresh model)
+            solver = self._fallback_backend(name)
+            if solver is None:
+                continue
+            try:
+                result = self.solve(J, xi, lb, ub, solver)
+            except SolverError:
+                continue
+            sol, chk = self._one(J, xi, result, lb, ub, name, reason)
+            if chk is None or not chk.failed().size:
+                return sol
+        raise err
+
+    def _fallback_backend(self, name: str) -> Backend | None:
+        if name not in self._fallbacks:
+            try:
+                self._fallbacks[name] = backend(name)
+            except SolverError:
+                return None
+        return self._fallbacks[name]
+
+    def _infeasible(self, J, xi, lb, ub) -> InfeasibleError:
+        n = J.shape[1]
+        names = [self.constraints[0].joint_name(i) if self.constraints else f"joint {i}"
+                 for i in range(n)]
+        tight = [i for i in range(n) if lb[i] >= -1e-12 or ub[i] <= 1e-12]
+        focus = tight or list(range(n))
+        detail = ", ".join(f"{names[i]} ∈ [{lb[i]:.4g}, {ub[i]:.4g}]" for i in focus)
+        return InfeasibleError(
+            f"no joint rates satisfy Jθ̇ = ξ within the limits ({detail} rad/s). The task is "
+            "infeasible for an equality-constrained variant here; use a damped variant "
+            "(qprr.Damped(rho=...)), which trades task error for feasibility.",
+            [names[i] for i in focus],
+            np.stack([lb[focus], ub[focus]], axis=1),
+        )
+
+
+def _within(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
+    """SolverError when x lies beyond its box by more than :data:`BOUND_SLACK`."""
+    over = np.maximum(lb - x, x - ub)
+    worst = float(over.max())
+    if worst > 0.0:
+        limit = BOUND_SLACK * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
+        limit[~np.isfinite(limit)] = math.inf
+        if (over > limit).any():
+            j = int(np.argmax(over - limit))
+            raise SolverError(name, f"returned an answer beyond its bounds (joint {j} by "
+                                    f"{over[j]:.2e})")
+
+
+def _feasible(J: np.ndarray, xi: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> bool:
+    """Is {θ̇ : Jθ̇ = ξ, lb ≤ θ̇ ≤ ub} non-empty? (an LP feasibility problem)."""
+    bounds = [(None if not np.isfinite(a) else a, None if not np.isfinite(b) else b)
+              for a, b in zip(lb, ub, strict=True)]
+    res = linprog(np.zeros(J.shape[1]), A_eq=J, b_eq=xi, bounds=bounds, method="highs")
+    return bool(res.status == 0)
+
+
+__all__ = ["BOUND_SLACK", "Kernel", "as_constraints", "euler"]

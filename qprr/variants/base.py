@@ -1,0 +1,185 @@
+"""The objective contract: what a pseudo-inverse variant gives the step kernel.
+
+A variant is the least-squares objective that defines θ̇ = J^† ξ. To add one, subclass
+:class:`Variant` (a frozen dataclass) and define two methods, each mirroring one equation:
+
+* :meth:`Variant.qp` — the QP ½θ̇ᵀPθ̇ + qᵀθ̇ (s.t. Aθ̇ = b) whose minimizer it is;
+* :meth:`Variant.closed_form` — its textbook closed form J^† ξ, the cross-check's reference.
+
+Everything else has a default that is right for any variant: the closed form with some joints
+fixed at their bounds (:meth:`Variant.closed_form_restricted`, from the reduced KKT system of
+the QP), the gradient, the objective value, the condition bound cond(P) that scales the
+check's tolerance. The shipped variants override them with cheaper or better-conditioned
+forms of the same equations. Register a new variant with :func:`qprr.variants.register` to
+make it known by name (``qprr compare``, the CLI). The guide page "Extending qprr" works one
+through.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from typing import ClassVar
+
+import numpy as np
+
+from qprr.variants.linalg import extreme_eigenvalues
+
+
+@dataclass(frozen=True)
+class QP:
+    """A quadratic program min ½xᵀPx + qᵀx s.t. Ax = b (A and b None when unconstrained)."""
+
+    P: np.ndarray
+    q: np.ndarray
+    A: np.ndarray | None = None
+    b: np.ndarray | None = None
+
+
+@dataclass(frozen=True, repr=False)
+class Variant:
+    """Base class of the pseudo-inverse variants (immutable; see the module docstring).
+
+    J is any m×n Jacobian, body (g⁻¹ġ = J^b θ̇) or spatial (ġg⁻¹ = J^s θ̇), with ξ in the same
+    frame, ordered (v, ω).
+    """
+
+    #: True when the QP has the equality constraint Jθ̇ = ξ (on a fat J).
+    equality_constrained: ClassVar[bool] = False
+    #: The variant's name in reports and in the registry.
+    name: ClassVar[str] = "variant"
+
+    def __repr__(self) -> str:
+        """One line: the parameters, arrays summarised by their shape."""
+        parts = []
+        for f in fields(self):
+            if not f.init:
+                continue
+            v = getattr(self, f.name)
+            shown = (f"<{'×'.join(map(str, v.shape))} array>" if isinstance(v, np.ndarray)
+                     else repr(v))
+            parts.append(f"{f.name}={shown}")
+        return f"{type(self).__name__}({', '.join(parts)})"
+
+    # --- what a variant must define --------------------------------------------------------
+
+    def qp(self, J: np.ndarray, xi: np.ndarray) -> QP:
+        """The QP whose minimizer is this variant's θ̇ = J^† ξ."""
+        raise NotImplementedError(f"{type(self).__name__} must define qp(J, xi)")
+
+    def closed_form(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """The textbook closed form J^† ξ (may raise numpy's LinAlgError on a singular system:
+        the kernel turns that into :class:`~qprr.errors.SingularJacobianError`)."""
+        raise NotImplementedError(f"{type(self).__name__} must define closed_form(J, xi)")
+
+    # --- defaults that hold for any variant ------------------------------------------------
+
+    def validate(self, J: np.ndarray) -> None:
+        """Check that the variant applies to J (rank, weight sizes); raise a QprrError if not."""
+
+    def joint_weight(self, n: int) -> np.ndarray:
+        """Joint-space weight W (n×n) of the objective; identity for unweighted variants."""
+        return np.eye(n)
+
+    def has_joint_weight(self) -> bool:
+        """True when the objective weighs the joints with a W other than I."""
+        return False
+
+    def closed_form_batch(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """:meth:`closed_form` over a stack: J (K×m×n), ξ (K×m) → θ̇ (K×n)."""
+        out = np.empty((J.shape[0], J.shape[2]))
+        for k in range(J.shape[0]):
+            out[k] = self.closed_form(J[k], xi[k])
+        return out
+
+    def closed_form_restricted(self, J: np.ndarray, xi: np.ndarray, free: np.ndarray,
+                               x_fixed: np.ndarray) -> np.ndarray:
+        """The minimizer of the same objective with the joints not in ``free`` fixed at
+        ``x_fixed``: the reduced KKT system of the QP, [P_FF A_Fᵀ; A_F 0][x_F; λ] =
+        [−q_F − P_FB x_B; b − A_B x_B] (one direct solve).
+
+        Args:
+            J: Jacobian (m×n).
+            xi: Twist (m,).
+            free: Boolean mask (n,) of the free joints.
+            x_fixed: Values of the fixed joints (length n − free.sum()).
+
+        Returns:
+            The full θ̇ (n,) with the fixed joints at ``x_fixed``.
+        """
+        qp = self.qp(J, xi)
+        fixed = ~free
+        out = np.empty(J.shape[1])
+        out[fixed] = x_fixed
+        P_ff = qp.P[np.ix_(free, free)]
+        rhs = -qp.q[free] - qp.P[np.ix_(free, fixed)] @ x_fixed
+        nf = int(free.sum())
+        if qp.A is None:
+            out[free] = np.linalg.solve(P_ff, rhs)
+            return out
+        A_f = qp.A[:, free]
+        m = A_f.shape[0]
+        K = np.block([[P_ff, A_f.T], [A_f, np.zeros((m, m))]])
+        sol = np.linalg.lstsq(K, np.concatenate([rhs, qp.b - qp.A[:, fixed] @ x_fixed]),
+                              rcond=None)[0]
+        out[free] = sol[:nf]
+        return out
+
+    def gradient(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """Gradient Pθ̇ + q of the QP's objective at θ̇."""
+        qp = self.qp(J, xi)
+        return qp.P @ qdot + qp.q
+
+    def gradient_batch(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """:meth:`gradient` over a stack: J (K×m×n), ξ (K×m), θ̇ (K×n) → (K×n)."""
+        return np.array([self.gradient(J[k], xi[k], qdot[k]) for k in range(len(qdot))])
+
+    def objective(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> float:
+        """Value of the QP's objective ½θ̇ᵀPθ̇ + qᵀθ̇ at θ̇ (the shipped variants add the
+        constant terms of their least-squares objective)."""
+        qp = self.qp(J, xi)
+        return float(0.5 * qdot @ qp.P @ qdot + qp.q @ qdot)
+
+    def strictly_convex(self, J: np.ndarray) -> bool:
+        """True when the minimizer is unique, so QP and closed form must agree in θ̇ itself."""
+        return True
+
+    def condition_bound(self, J: np.ndarray) -> float:
+        """An upper bound on the condition number of the QP (here cond(P) itself); it scales
+        the cross-check's tolerance."""
+        P = self.qp(J, np.zeros(J.shape[0])).P
+        lo, hi = extreme_eigenvalues(P)
+        return float(hi / lo) if lo > 0.0 else float("inf")
+
+
+def restricted_by_substitution(
+    J: np.ndarray, xi: np.ndarray, free: np.ndarray, x_fixed: np.ndarray,
+    W: np.ndarray | None, solve_free: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+) -> np.ndarray:
+    r"""The restricted closed form of a weighted least-squares variant by substitution.
+
+    With x_B fixed and W split in blocks, y = x_F + W_FF⁻¹W_FB x_B turns the problem on the free
+    joints into the same variant for (J_F, ξ'', W_FF), ξ'' = ξ − J_B x_B + J_F W_FF⁻¹W_FB x_B, so
+    x_F = J_F^† ξ'' − W_FF⁻¹W_FB x_B (W = None: W = I, no coupling).
+
+    Args:
+        J, xi, free, x_fixed: As in :meth:`Variant.closed_form_restricted`.
+        W: The joint weight (n×n), or None for I.
+        solve_free: ``(J_F, ξ'', W_FF or None) ↦ x_F``, the variant's closed form on J_F.
+    """
+    fixed = ~free
+    out = np.empty(J.shape[1])
+    out[fixed] = x_fixed
+    xi_r = xi - J[:, fixed] @ x_fixed
+    J_f = J[:, free]
+    if W is None:
+        out[free] = solve_free(J_f, xi_r, None)
+        return out
+    c = W[np.ix_(free, fixed)] @ x_fixed
+    W_ff = W[np.ix_(free, free)]
+    shift = np.linalg.solve(W_ff, c) if c.size and np.any(c) else np.zeros(int(free.sum()))
+    out[free] = solve_free(J_f, xi_r + J_f @ shift, W_ff) - shift
+    return out
+
+
+__all__ = ["QP", "Variant", "restricted_by_substitution"]

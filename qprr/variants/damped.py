@@ -1,0 +1,228 @@
+"""Damped variants: DampedWeighted (min ½‖ξ − Jθ̇‖²_{W_x} + ½ρ²θ̇ᵀWθ̇) and Damped (W = I).
+
+The damping enters through one method, :meth:`DampedWeighted.damping` (ρ at a given J), which
+the QP, the closed forms (also with joints fixed at their bounds), the gradient and the
+condition bound all call: a variant whose ρ depends on J (:class:`qprr.AdaptiveDamped`) is one
+override of it and is consistent everywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from scipy.linalg import lapack
+
+from qprr.errors import InputError
+from qprr.validation import MAX_MAGNITUDE, check_scalar, check_spd
+from qprr.variants.base import QP, Variant, restricted_by_substitution
+from qprr.variants.linalg import (
+    add_to_diagonal,
+    extreme_eigenvalues,
+    identity_or,
+    min_norm_solve,
+    singular_values,
+    spd_solve,
+)
+
+
+def check_rho(rho: float, name: str = "rho") -> float:
+    """ρ as a float in [0, 1e150] (ρ² must be a finite float64), else InputError."""
+    return check_scalar(rho, name, low=0.0, high=MAX_MAGNITUDE)
+
+
+@dataclass(frozen=True, repr=False)
+class DampedWeighted(Variant):
+    r"""Damped weighted least squares.
+
+    min ½‖ξ − Jθ̇‖²_{W_x} + ½ρ²θ̇ᵀWθ̇ ↔ θ̇ = W⁻¹Jᵀ(JW⁻¹Jᵀ + ρ²W_x⁻¹)⁻¹ξ.
+
+    QP: P = JᵀW_xJ + ρ²W, q = −JᵀW_xξ, no equality constraint, so it is feasible under any
+    joint limits. In the W-norm the rates are bounded: ‖W^{½}θ̇‖ ≤ ‖ξ‖/(2ρ) when W_x = I.
+
+    Args:
+        W: Symmetric positive definite joint weight (n×n, or its diagonal); kept as a frozen copy.
+        rho: Damping ρ ≥ 0 (the weight of ‖θ̇‖², squared; mink's ``damping`` is ρ²).
+        Wx: Optional SPD task-space weight (m×m, or its diagonal); kept as a frozen copy.
+    """
+
+    W: np.ndarray | None = field(default=None, compare=False)
+    rho: float = 0.05
+    Wx: np.ndarray | None = field(default=None, compare=False)
+
+    name: ClassVar[str] = "damped_weighted"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "rho", check_rho(self.rho))
+        for attr in ("W", "Wx"):
+            value = getattr(self, attr)
+            if value is not None:
+                object.__setattr__(self, attr, check_spd(value, None, attr))
+        if self.W is not None:
+            object.__setattr__(self, "_W_chol", np.linalg.cholesky(self.W))
+
+    def damping(self, J: np.ndarray) -> float:
+        """ρ at the Jacobian J: the constant ρ here (a subclass may make it depend on J)."""
+        return self.rho
+
+    def damping_batch(self, J: np.ndarray) -> np.ndarray:
+        """:meth:`damping` over a stack J (K×m×n) → (K,)."""
+        return np.array([self.damping(Jk) for Jk in J])
+
+    def joint_weight(self, n: int) -> np.ndarray:
+        if self.W is not None and self.W.shape != (n, n):
+            raise InputError("W", f"expected shape ({n}, {n}) for a {n}-joint Jacobian, "
+                                  f"got {self.W.shape}.")
+        return identity_or(self.W, n)
+
+    def has_joint_weight(self) -> bool:
+        return self.W is not None
+
+    def task_weight(self, m: int) -> np.ndarray:
+        """Task-space weight W_x (m×m); identity when not given."""
+        if self.Wx is not None and self.Wx.shape != (m, m):
+            raise InputError("Wx", f"expected shape ({m}, {m}) for a {m}-row Jacobian, "
+                                   f"got {self.Wx.shape}.")
+        return identity_or(self.Wx, m)
+
+    def validate(self, J: np.ndarray) -> None:
+        if self.W is not None:
+            self.joint_weight(J.shape[1])
+        if self.Wx is not None:
+            self.task_weight(J.shape[0])
+
+    def qp(self, J: np.ndarray, xi: np.ndarray) -> QP:
+        """P = JᵀW_xJ + ρ²W, q = −JᵀW_xξ (normal equations of the damped objective)."""
+        n = J.shape[1]
+        P, q = np.empty((n, n)), np.empty(n)
+        self.qp_into(J, xi, P, q)
+        return QP(P=P, q=q)
+
+    def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> None:
+        """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,)."""
+        JtWx = J.T if self.Wx is None else J.T.dot(self.task_weight(J.shape[0]))
+        np.dot(JtWx, J, out=P)
+        rho2 = self.damping(J) ** 2
+        if self.W is None:
+            add_to_diagonal(P, rho2)
+        else:
+            P += rho2 * self.joint_weight(J.shape[1])
+        np.dot(JtWx, xi, out=q)
+        np.negative(q, out=q)
+
+    def closed_form(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """W⁻¹Jᵀ(JW⁻¹Jᵀ + ρ²W_x⁻¹)⁻¹ξ (damped least squares, Lynch & Park §6.3; Wampler 1986)."""
+        return self._closed_form(J, xi, self.damping(J), self.W, getattr(self, "_W_chol", None))
+
+    def _closed_form(self, J: np.ndarray, xi: np.ndarray, rho: float, W: np.ndarray | None,
+                     W_chol: np.ndarray | None) -> np.ndarray:
+        """The closed form for a given ρ and joint weight (W and its Cholesky factor)."""
+        m, n = J.shape
+        if n == 0:  # every joint fixed (a free-joint subproblem of the cross-check)
+            return np.zeros(0)
+        if rho == 0.0 and m > n:
+            # ρ = 0 on a tall J: the (W_x-weighted) least squares (JᵀW_xJ)⁻¹JᵀW_xξ, where
+            # JW⁻¹Jᵀ (m×m, rank ≤ n < m) is singular; with W_x = LLᵀ, min ‖Lᵀ(Jθ̇ − ξ)‖.
+            if self.Wx is None:
+                return min_norm_solve(J, xi)
+            L = np.linalg.cholesky(self.task_weight(m))
+            return min_norm_solve(L.T @ J, L.T @ xi)
+        if W is None:
+            WinvJt = J.T
+        else:
+            if W.shape != (n, n):
+                raise InputError("W", f"expected shape ({n}, {n}), got {W.shape}.")
+            if W_chol is None:
+                W_chol = np.linalg.cholesky(W)
+            WinvJt = lapack.dpotrs(W_chol, J.T, lower=1)[0]
+        A = J.dot(WinvJt)
+        if self.Wx is None:
+            add_to_diagonal(A, rho**2)
+        else:
+            A += rho**2 * np.linalg.inv(self.task_weight(m))
+        return WinvJt.dot(spd_solve(A, xi))
+
+    def closed_form_batch(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """Jᵀ(JJᵀ + ρ_k²I)⁻¹ξ over a stack J (K×m×n), ξ (K×m) in one batched solve (W = I,
+        W_x = I, ρ_k > 0; otherwise one :meth:`closed_form` per problem)."""
+        if self.W is not None or self.Wx is not None or not len(J):
+            return super().closed_form_batch(J, xi)
+        rho = self.damping_batch(J)
+        if (rho == 0.0).any():
+            return super().closed_form_batch(J, xi)
+        Jt = J.transpose(0, 2, 1)
+        A = J @ Jt
+        A += (rho**2)[:, None, None] * np.eye(J.shape[1])
+        return (Jt @ np.linalg.solve(A, xi[..., None]))[..., 0]
+
+    def closed_form_restricted(self, J: np.ndarray, xi: np.ndarray, free: np.ndarray,
+                               x_fixed: np.ndarray) -> np.ndarray:
+        """The closed form on the free joints, with the ρ of the full J (the same objective)."""
+        rho = self.damping(J)
+        return restricted_by_substitution(
+            J, xi, free, x_fixed, self.W,
+            lambda J_f, xi_f, W_ff: self._closed_form(J_f, xi_f, rho, W_ff, None))
+
+    def gradient(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """∇ = −JᵀW_x(ξ − Jθ̇) + ρ²Wθ̇ (the QP's Pθ̇ + q)."""
+        r = J @ qdot - xi
+        if self.Wx is not None:
+            r = self.task_weight(J.shape[0]) @ r
+        reg = qdot if self.W is None else self.joint_weight(J.shape[1]) @ qdot
+        return J.T @ r + self.damping(J) ** 2 * reg
+
+    def gradient_batch(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+        """∇ = Jᵀ(Jθ̇ − ξ) + ρ_k²θ̇ over a stack (W = I, W_x = I; otherwise per problem)."""
+        if self.W is not None or self.Wx is not None:
+            return super().gradient_batch(J, xi, qdot)
+        r = np.einsum("kij,kj->ki", J, qdot) - xi
+        rho2 = self.damping_batch(J) ** 2
+        return np.einsum("kij,ki->kj", J, r) + rho2[:, None] * qdot
+
+    def objective(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> float:
+        r = xi - J @ qdot
+        Wx = self.task_weight(J.shape[0])
+        W = self.joint_weight(J.shape[1])
+        return float(0.5 * r @ Wx @ r + 0.5 * self.damping(J) ** 2 * qdot @ W @ qdot)
+
+    def strictly_convex(self, J: np.ndarray) -> bool:
+        if self.damping(J) > 0.0:
+            return True
+        return J.shape[0] >= J.shape[1] and singular_values(J)[-1] > 0.0
+
+    def condition_bound(self, J: np.ndarray) -> float:
+        """cond(P) ≤ (‖J‖_F² λ_max(W_x) + ρ² λ_max(W)) / (ρ² λ_min(W)) for P = JᵀW_xJ + ρ²W
+        (ρ = 0: cond(JᵀW_xJ), infinite when J has not full column rank)."""
+        rho2 = self.damping(J) ** 2
+        if rho2 == 0.0:
+            return super().condition_bound(J)
+        lw = (1.0, 1.0) if self.W is None else extreme_eigenvalues(self.W)
+        lx = 1.0 if self.Wx is None else extreme_eigenvalues(self.Wx)[1]
+        return float((np.einsum("ij,ij->", J, J) * lx + rho2 * lw[1]) / (rho2 * lw[0]))
+
+    def rate_bound(self, xi_norm: float) -> float:
+        """‖ξ‖/(2ρ): bound on ‖W^{½}θ̇‖ for W_x = I, from σ/(σ² + ρ²) ≤ 1/(2ρ)."""
+        return np.inf if self.rho == 0.0 else xi_norm / (2.0 * self.rho)
+
+
+@dataclass(frozen=True, repr=False)
+class Damped(DampedWeighted):
+    r"""Damped least squares (Levenberg–Marquardt): the damped-weighted inverse with W = I.
+
+    min ½‖ξ − Jθ̇‖² + ½ρ²‖θ̇‖² ↔ θ̇ = Jᵀ(JJᵀ + ρ²I)⁻¹ξ. Its singular values σ/(σ² + ρ²) never
+    exceed 1/(2ρ), so ‖θ̇‖ ≤ ‖ξ‖/(2ρ) at any configuration, singular or not.
+
+    Args:
+        rho: Damping ρ ≥ 0.
+        Wx: Optional SPD task-space weight, as in KDL's weighted damped least squares.
+    """
+
+    W: None = field(default=None, init=False, compare=False, repr=False)
+    rho: float = 0.05
+    Wx: np.ndarray | None = field(default=None, compare=False)
+
+    name: ClassVar[str] = "damped"
+
+
+__all__ = ["Damped", "DampedWeighted", "check_rho"]
