@@ -1,0 +1,209 @@
+"""What a sweep runs: tolerance levels, solver settings per level, and :class:`CompareConfig`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from qprr import available_models, installed_backends
+from qprr.backends import ACCURATE_SETTINGS
+from qprr.errors import InputError
+
+#: Tolerance levels: qpbenchmark's four, then qprr's own accurate settings.
+LEVELS: tuple[str, ...] = ("default", "low_accuracy", "mid_accuracy", "high_accuracy",
+                           "accurate")
+
+#: Absolute solver tolerance of each qpbenchmark level (None: solver defaults).
+LEVEL_EPS: dict[str, float | None] = {"default": None, "low_accuracy": 1e-3,
+                                      "mid_accuracy": 1e-6, "high_accuracy": 1e-9}
+
+#: qpbenchmark's validation tolerance (primal, dual and gap) per level, as in its dense test
+#: sets; ``accurate`` is judged like ``high_accuracy``.
+LEVEL_TOLERANCE: dict[str, float] = {"default": 1.0, "low_accuracy": 1e-3, "mid_accuracy": 1e-6,
+                                     "high_accuracy": 1e-9, "accurate": 1e-9}
+
+#: Time limit (s) at which a failure is counted in the shifted geometric mean (qpbenchmark's
+#: value for its robotics test sets, inverse kinematics and MPC).
+TIME_LIMIT = 1.0
+
+#: Shift (s) of the shifted geometric mean of runtimes (qpbenchmark's ``sh = 10``).
+SGM_SHIFT = 10.0
+
+#: Backends without a tolerance setting: the same settings at every level.
+TOLERANCE_FREE = frozenset({"daqp", "quadprog", "qpoases"})
+
+VARIANTS: tuple[str, ...] = ("moore_penrose", "damped", "weighted", "damped_weighted")
+LIMIT_MODES: tuple[str, ...] = ("none", "robot", "tight_velocity", "near_position")
+KINDS: tuple[str, ...] = ("trajectory", "random", "singular")
+
+#: Columns that differ between two runs of the same sweep (timings).
+RUNTIME_KEYS = frozenset({"runtime", "median_solve_time"})
+
+
+@dataclass(frozen=True)
+class CompareConfig:
+    """What :func:`~qprr.compare.run_comparison` sweeps.
+
+    Attributes:
+        solvers: Backend names; None for every installed one (``qprr.installed_backends()``).
+            Unknown names are kept and recorded as failures (status ``missing``).
+        variants: Variant names from :data:`VARIANTS`.
+        limits: Limit modes from :data:`LIMIT_MODES`: ``none``; ``robot`` (the robot's position
+            and velocity limits, mostly inactive); ``tight_velocity`` (velocity limits at
+            ``tight_fraction`` of the damped rates on the ``n_tight`` fastest joints);
+            ``near_position`` (the position limits of the ``n_near`` fastest joints moved just
+            ahead of q, so that one step may cover only ``near_fraction`` of their damped
+            rates; J stays that of the case).
+        levels: Tolerance levels from :data:`LEVELS`.
+        robots: Shipped robot names.
+        n_trajectory: Cases sampled along a resolved-rate trajectory per robot.
+        n_random: Random configurations per robot.
+        singular: Include :data:`~qprr.compare.SINGULAR_CONFIGURATIONS`.
+        rho: Damping ρ of the damped variants.
+        dt: Step (s) that turns position limits into rate bounds.
+        seed: Seed of the random cases.
+        path_scale: Duration scale of :func:`qprr.demo.demo_path` for the sampled trajectory.
+        trajectory: Plan a whole trajectory per solver × variant × level.
+        trajectory_robot: Robot of those trajectories.
+        trajectory_scale: Duration scale of their path (``demo_path``).
+        trajectory_dt: Their step (s).
+        trajectory_integrator: Their integrator (``"rk4"``: the discretization drift is small
+            next to solver errors; ``"euler"``).
+        trajectory_gain: Their closed-loop gain K (0: open loop, solver errors accumulate).
+        trajectory_velocity_scale: Their velocity limits as a fraction of the robot's (0.8
+            makes them active in a few steps of the demo path at ``trajectory_scale`` 0.25,
+            where every variant stays feasible).
+        trajectory_levels: Levels of those trajectories (None: ``levels``).
+        only: Keep only the cases whose name (``robot/kind/label``) starts with one of these.
+        overrides: Extra settings per solver, merged over every level's (e.g.
+            ``{"osqp": {"max_iter": 1}}``).
+        jobs: Parallel processes (joblib); 1 runs in this process.
+        scheduler: Address of a Dask scheduler; when set, cases run on that cluster through
+            joblib's dask backend.
+        progress: Show a progress bar (tqdm).
+    """
+
+    solvers: tuple[str, ...] | None = None
+    variants: tuple[str, ...] = VARIANTS
+    limits: tuple[str, ...] = LIMIT_MODES
+    levels: tuple[str, ...] = LEVELS
+    robots: tuple[str, ...] = ("panda", "ur5e", "planar3r")
+    n_trajectory: int = 6
+    n_random: int = 6
+    singular: bool = True
+    rho: float = 0.05
+    dt: float = 0.01
+    seed: int = 0
+    path_scale: float = 1.0
+    trajectory: bool = True
+    trajectory_robot: str = "panda"
+    trajectory_scale: float = 0.25
+    trajectory_dt: float = 0.02
+    trajectory_integrator: str = "rk4"
+    trajectory_gain: float = 0.0
+    trajectory_velocity_scale: float = 0.8
+    trajectory_levels: tuple[str, ...] | None = None
+    only: tuple[str, ...] | None = None
+    tight_fraction: float = 0.5
+    n_tight: int = 3
+    near_fraction: float = 0.3
+    n_near: int = 2
+    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    jobs: int = 1
+    scheduler: str | None = None
+    progress: bool = False
+
+    @classmethod
+    def quick(cls, **kwargs: Any) -> CompareConfig:
+        """A small sweep (seconds): 5 cases (a trajectory sample, two random configurations, two
+        near-singular ones) and a 20-step Euler trajectory per solver × variant at the default
+        and accurate levels."""
+        base: dict[str, Any] = dict(
+            robots=("panda", "ur5e", "planar3r"), n_trajectory=1, n_random=1, path_scale=0.25,
+            trajectory_dt=0.1, trajectory_integrator="euler",
+            trajectory_levels=("default", "accurate"),
+            only=("panda/trajectory/0", "panda/random/0", "panda/singular/wrist",
+                  "ur5e/singular/wrist", "planar3r/random/0"))
+        base.update(kwargs)
+        return cls(**base)
+
+    def validate(self) -> CompareConfig:
+        """Check names and numbers before any work; return self.
+
+        Raises:
+            InputError: An unknown variant, limit mode, level or robot; no solver; ``jobs`` = 0.
+        """
+        for attr, valid in (("variants", VARIANTS), ("limits", LIMIT_MODES),
+                            ("levels", LEVELS), ("trajectory_levels", LEVELS)):
+            if getattr(self, attr) is None:
+                continue
+            values = tuple(getattr(self, attr))
+            bad = [v for v in values if v not in valid]
+            if bad or not values:
+                raise InputError(attr, f"expected a non-empty subset of {valid}, got {values}.")
+        bad = [r for r in self.robots if r not in available_models()]
+        if bad:
+            raise InputError("robots", f"unknown {bad}; shipped models: {available_models()}.")
+        if self.solvers is not None and not self.solvers:
+            raise InputError("solvers", "expected at least one solver name.")
+        if self.jobs == 0:
+            raise InputError("jobs", "must be ≥ 1 (or negative, joblib-style).")
+        return self
+
+    def solver_names(self) -> tuple[str, ...]:
+        """The backends of the sweep: ``solvers``, or every installed one."""
+        if self.solvers is not None:
+            return tuple(self.solvers)
+        return tuple(installed_backends())
+
+
+def level_settings(solver: str, level: str, overrides: dict[str, dict[str, Any]] | None = None
+                   ) -> dict[str, Any]:
+    """The settings of ``solver`` at a tolerance level, as qpbenchmark sets them.
+
+    ``default`` is ``{}`` (the solver's own defaults); ``accurate`` is qprr's
+    :data:`~qprr.backends.ACCURATE_SETTINGS`; the qpbenchmark levels set the absolute
+    tolerances to 1e-3, 1e-6 or 1e-9 and the relative ones to 0 (with the duality-gap check on
+    for piqp and proxqp). daqp and quadprog have no tolerance: the same settings at every level
+    (qpbenchmark sets daqp's primal_tol/dual_tol; qprr keeps daqp exact).
+
+    Raises:
+        InputError: ``level`` is not in :data:`LEVELS`.
+    """
+    if level not in LEVELS:
+        raise InputError("level", f"expected one of {LEVELS}, got {level!r}.")
+    settings: dict[str, Any]
+    if level == "accurate":
+        settings = dict(ACCURATE_SETTINGS.get(solver, {}))
+    elif level == "default" or solver in TOLERANCE_FREE:
+        settings = {}
+    else:
+        eps = LEVEL_EPS[level]
+        assert eps is not None
+        settings = _eps_settings(solver, eps)
+    settings.update((overrides or {}).get(solver, {}))
+    return settings
+
+
+def _eps_settings(solver: str, eps: float) -> dict[str, Any]:
+    gap = {"check_duality_gap": True, "eps_duality_gap_abs": eps, "eps_duality_gap_rel": 0.0}
+    table: dict[str, dict[str, Any]] = {
+        "osqp": {"eps_abs": eps, "eps_rel": 0.0},
+        "proxqp": {"eps_abs": eps, "eps_rel": 0.0, **gap},
+        "piqp": {"eps_abs": eps, "eps_rel": 0.0, **gap},
+        "clarabel": {"tol_feas": eps, "tol_gap_abs": eps, "tol_gap_rel": 0.0},
+        "scs": {"eps_abs": eps, "eps_rel": 0.0},
+        "qpalm": {"eps_abs": eps, "eps_rel": 0.0},
+        "sip": {"eps_abs": eps, "eps_rel": 0.0},
+        "cvxopt": {"feastol": eps},
+        "kvxopt": {"feastol": eps},
+        "ecos": {"feastol": eps},
+        "highs": {"dual_feasibility_tolerance": eps, "primal_feasibility_tolerance": eps},
+        "gurobi": {"FeasibilityTol": eps, "OptimalityTol": eps},
+        "hpipm": {"tol_dual_gap": eps, "tol_eq": eps, "tol_ineq": eps, "tol_stat": eps},
+        "qpswift": {"RELTOL": eps * math.sqrt(3.0)},
+        "jaxopt_osqp": {"tol": eps},
+        "qpax": {"solver_tol": eps},
+    }
+    return dict(table.get(solver, {}))
