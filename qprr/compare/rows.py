@@ -91,13 +91,40 @@ def _reference(case: Case, variant: Variant, limits: JointLimits | None, dt: flo
     return _Reference("feasible", closed_form=sol.closed_form, n_active=sol.n_active, note=note)
 
 
+class _PolishIfConstrained(Backend):
+    """OSQP through qpsolvers with polishing on, except on problems without any constraint.
+
+    OSQP prints "Polishing not needed" from C, verbose off or not, when it is asked to polish
+    and finds no active constraint. Without any constraint there is nothing to polish and the
+    answer is the ADMM point either way, so polishing is switched off there (as
+    :class:`qprr.fastpath.OsqpBackend` does) and nothing is printed. A box that turns out
+    inactive still prints: that cannot be known before the solve.
+    """
+
+    def __init__(self, settings: dict[str, Any]) -> None:
+        self.polished = QpsolversBackend("osqp", settings)
+        unpolished = {k: v for k, v in settings.items() if k != "polish"}
+        self.unpolished = QpsolversBackend("osqp", {**unpolished, "polishing": False})
+        self.name = self.polished.name
+        self.settings = self.polished.settings
+
+    def solve(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+        constrained = A is not None or lb is not None or ub is not None
+        inner = self.polished if constrained else self.unpolished
+        return inner.solve(P, q, A, b, lb, ub, initvals)
+
+
 def backend_for(solver: str, level: str, config: CompareConfig) -> Backend:
-    """The backend of ``solver`` at ``level`` (qpsolvers path, the level's settings).
+    """The backend of ``solver`` at ``level`` (qpsolvers path, the level's settings); OSQP
+    with polishing polishes only problems with a constraint (:class:`_PolishIfConstrained`).
 
     Raises:
         SolverError: The solver is not installed where this runs (a Dask worker may lack one).
     """
-    return QpsolversBackend(solver, level_settings(solver, level, config.overrides))
+    settings = level_settings(solver, level, config.overrides)
+    if solver == "osqp" and (settings.get("polishing") or settings.get("polish")):
+        return _PolishIfConstrained(settings)
+    return QpsolversBackend(solver, settings)
 
 
 def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
