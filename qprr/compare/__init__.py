@@ -58,14 +58,16 @@ from qprr.compare.config import (
     TIME_LIMIT,
     TOLERANCE_FREE,
     VARIANTS,
+    WELL_POSED_CONDITION,
     CompareConfig,
     level_settings,
 )
-from qprr.compare.metrics import qp_metrics, shifted_geometric_mean, summarize
+from qprr.compare.metrics import qp_metrics, refusals, shifted_geometric_mean, summarize
 from qprr.compare.plot import plot_runtime_vs_error
 from qprr.compare.report import (
     CSV_COLUMNS,
     TRAJECTORY_COLUMNS,
+    check_output_dir,
     format_report,
     machine_info,
     write_report,
@@ -86,10 +88,12 @@ __all__ = [
     "TOLERANCE_FREE",
     "TRAJECTORY_COLUMNS",
     "VARIANTS",
+    "WELL_POSED_CONDITION",
     "Case",
     "CompareConfig",
     "add_arguments",
     "build_cases",
+    "check_output_dir",
     "config_from_args",
     "format_report",
     "level_settings",
@@ -99,6 +103,7 @@ __all__ = [
     "make_variant",
     "plot_runtime_vs_error",
     "qp_metrics",
+    "refusals",
     "run_comparison",
     "shifted_geometric_mean",
     "summarize",

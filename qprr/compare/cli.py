@@ -13,7 +13,8 @@ from typing import Any
 
 from qprr.compare.config import LEVELS, LIMIT_MODES, VARIANTS, CompareConfig
 from qprr.compare.metrics import summarize
-from qprr.compare.report import fmt, md_table, write_report
+from qprr.compare.plot import figure_class
+from qprr.compare.report import check_output_dir, fmt, md_table, write_report
 from qprr.compare.run import run_comparison
 from qprr.errors import InputError
 
@@ -77,7 +78,9 @@ def config_from_args(args: argparse.Namespace) -> CompareConfig:
 
 def main(args: argparse.Namespace) -> int:
     """``qprr compare``: run the sweep, write the report, print the headline tables."""
-    config = config_from_args(args)
+    config = config_from_args(args).validate()
+    check_output_dir(args.out)
+    figure_class()  # matplotlib, needed at the end
     start = time.perf_counter()
     rows = run_comparison(config)
     paths = write_report(rows, args.out, config)
@@ -85,10 +88,10 @@ def main(args: argparse.Namespace) -> int:
     qp_rows = [r for r in rows if r.get("record") == "qp"]
     summary = summarize(qp_rows, by=("solver", "level"))
     print(md_table(["solver", "level", "found %", "success %", "shm", "median µs", "max err"],
-                    [[s["solver"], s["level"], fmt(s["found"], "pct"),
-                      fmt(s["success"], "pct"), fmt(s["sgm_ratio"], "x"),
-                      fmt(s["median_runtime"], "us"), fmt(s["max_error"], "e")]
-                     for s in summary]))
+                   [[s["solver"], s["level"], fmt(s["found"], "pct"),
+                     fmt(s["success"], "pct"), fmt(s["sgm_ratio"], "x"),
+                     fmt(s["median_runtime"], "us"), fmt(s["max_error"], "e")]
+                    for s in summary]))
     print(f"\n{len(qp_rows)} QP calls, {len(rows) - len(qp_rows)} trajectories in "
           f"{elapsed:.1f} s; report: {paths['report']}", file=sys.stdout)
     return 0

@@ -37,6 +37,10 @@ VARIANTS: tuple[str, ...] = ("moore_penrose", "damped", "weighted", "damped_weig
 LIMIT_MODES: tuple[str, ...] = ("none", "robot", "tight_velocity", "near_position")
 KINDS: tuple[str, ...] = ("trajectory", "random", "singular")
 
+#: Condition bound below which a problem is well posed: a backend that refuses one (a
+#: SolverError, or a failed cross-check) counts as a refusal in the report.
+WELL_POSED_CONDITION = 1e6
+
 #: Columns that differ between two runs of the same sweep (timings).
 RUNTIME_KEYS = frozenset({"runtime", "median_solve_time"})
 
@@ -47,7 +51,8 @@ class CompareConfig:
 
     Attributes:
         solvers: Backend names; None for every installed one (``qprr.installed_backends()``).
-            Unknown names are kept and recorded as failures (status ``missing``).
+            :meth:`validate` refuses names that are not installed here (a Dask worker that
+            lacks one records its calls with status ``missing``).
         variants: Variant names from :data:`VARIANTS`.
         limits: Limit modes from :data:`LIMIT_MODES`: ``none``; ``robot`` (the robot's position
             and velocity limits, mostly inactive); ``tight_velocity`` (velocity limits at
@@ -132,7 +137,8 @@ class CompareConfig:
         """Check names and numbers before any work; return self.
 
         Raises:
-            InputError: An unknown variant, limit mode, level or robot; no solver; ``jobs`` = 0.
+            InputError: An unknown variant, limit mode, level or robot; a solver that is not
+                installed here (the message lists the installed ones); ``jobs`` = 0.
         """
         for attr, valid in (("variants", VARIANTS), ("limits", LIMIT_MODES),
                             ("levels", LEVELS), ("trajectory_levels", LEVELS)):
@@ -145,8 +151,15 @@ class CompareConfig:
         bad = [r for r in self.robots if r not in available_models()]
         if bad:
             raise InputError("robots", f"unknown {bad}; shipped models: {available_models()}.")
-        if self.solvers is not None and not self.solvers:
-            raise InputError("solvers", "expected at least one solver name.")
+        if self.solvers is not None:
+            installed = installed_backends()
+            missing = [s for s in self.solvers if s not in installed]
+            if not self.solvers:
+                raise InputError("solvers", "expected at least one solver name.")
+            if missing:
+                raise InputError("solvers", f"{', '.join(map(repr, missing))} not installed; "
+                                            f"installed solvers: {', '.join(installed)}. Choose "
+                                            "among those, or install the missing one.")
         if self.jobs == 0:
             raise InputError("jobs", "must be ≥ 1 (or negative, joblib-style).")
         return self

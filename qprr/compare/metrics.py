@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import math
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import qpsolvers
 
-from qprr.compare.config import LEVELS, SGM_SHIFT, TIME_LIMIT, VARIANTS
+from qprr.compare.config import (
+    LEVELS,
+    SGM_SHIFT,
+    TIME_LIMIT,
+    VARIANTS,
+    WELL_POSED_CONDITION,
+)
 from qprr.errors import InputError
 
 
@@ -107,6 +113,44 @@ def summarize(rows: Sequence[dict[str, Any]], by: Sequence[str] = ("solver", "va
         best[k] = min(best.get(k, math.inf), s["sgm_runtime"])
     for s in out:
         s["sgm_ratio"] = s["sgm_runtime"] / best[tuple(s[p] for p in peers)]
+    _sort(out, by)
+    return out
+
+
+def is_well_posed(row: dict[str, Any]) -> bool:
+    """A QP row whose problem is well posed: condition bound below
+    :data:`~qprr.compare.config.WELL_POSED_CONDITION` and not an infeasible or singular case."""
+    return (float(row["condition_bound"]) < WELL_POSED_CONDITION
+            and row["expected"] not in ("infeasible", "singular"))
+
+
+def is_refusal(row: dict[str, Any]) -> bool:
+    """A backend refused a well-posed problem: SolverError (status ``failed``) or a failed
+    cross-check (a CrossCheckError under qprr's default policy; a warning in the sweep)."""
+    return is_well_posed(row) and (row["status"] == "failed" or row["cross_check"] == "fail")
+
+
+def refusals(rows: Sequence[dict[str, Any]], by: Sequence[str] = ("solver", "level")
+             ) -> list[dict[str, Any]]:
+    """Per group of QP rows: ``calls``, ``well_posed`` calls, ``refused`` among them and
+    ``refused_pct`` (nan without a well-posed call), and ``fallbacks``, the calls that a
+    fallback solver answered (``qprr.Solution.fallback``), with ``fallback_solvers`` counting
+    which one."""
+    groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r.get("record", "qp") == "qp":
+            groups[tuple(r[k] for k in by)].append(r)
+    out = []
+    for key, rs in groups.items():
+        well_posed = sum(is_well_posed(r) for r in rs)
+        refused = sum(is_refusal(r) for r in rs)
+        answered_by = Counter(str(r["fallback"]) for r in rs if r.get("fallback"))
+        out.append({
+            **dict(zip(by, key, strict=True)), "calls": len(rs), "well_posed": well_posed,
+            "refused": refused,
+            "refused_pct": 100.0 * refused / well_posed if well_posed else float("nan"),
+            "fallbacks": sum(answered_by.values()), "fallback_solvers": dict(answered_by),
+        })
     _sort(out, by)
     return out
 

@@ -11,6 +11,7 @@ import json
 import math
 import os
 import platform
+import tempfile
 from collections import Counter, defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict
@@ -18,9 +19,17 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from qprr.compare.config import LEVEL_TOLERANCE, LEVELS, SGM_SHIFT, TIME_LIMIT, CompareConfig
-from qprr.compare.metrics import summarize
+from qprr.compare.config import (
+    LEVEL_TOLERANCE,
+    LEVELS,
+    SGM_SHIFT,
+    TIME_LIMIT,
+    WELL_POSED_CONDITION,
+    CompareConfig,
+)
+from qprr.compare.metrics import refusals, summarize
 from qprr.compare.plot import plot_runtime_vs_error
+from qprr.errors import InputError
 
 CSV_COLUMNS: tuple[str, ...] = (
     # qpbenchmark's columns, in its order
@@ -30,6 +39,8 @@ CSV_COLUMNS: tuple[str, ...] = (
     "case", "robot", "kind", "index", "variant", "limits", "level", "m", "n", "sigma_min",
     "expected", "status", "success", "error_closed_form", "error_closed_form_rel", "deviation",
     "cross_check", "n_active", "reference_n_active", "multipliers", "message",
+    # refusals on well-posed problems, and the fallback that answered
+    "condition_bound", "refused", "fallback",
 )
 TRAJECTORY_COLUMNS: tuple[str, ...] = (
     "solver", "variant", "level", "robot", "limits", "integrator", "dt", "status", "found",
@@ -94,6 +105,35 @@ def machine_info() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             info[pkg] = "—"
     return info
+
+
+def check_output_dir(out_dir: str | os.PathLike[str]) -> Path:
+    """Make sure :func:`write_report` can write into ``out_dir``, before any work.
+
+    ``out_dir`` is created if missing (its parent must exist) and a file is created and
+    removed in it.
+
+    Raises:
+        InputError: ``out_dir`` is a file, its parent does not exist, or it is not writable.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError("out", f"{out} exists and is not a directory; choose another --out.")
+    parent = out.absolute().parent
+    if not out.exists() and not parent.is_dir():
+        raise InputError("out", f"the parent directory {parent} of {out} does not exist (or is "
+                                "not a directory); create it or choose another --out.")
+    created = not out.exists()
+    try:
+        out.mkdir(exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as err:
+        if created and out.is_dir():
+            out.rmdir()
+        raise InputError("out", f"cannot write into {out} ({err.strerror or err}); choose "
+                                "another --out.") from err
+    return out
 
 
 def write_report(rows: Sequence[dict[str, Any]], out_dir: str | os.PathLike[str],
@@ -165,21 +205,21 @@ def format_report(qp_rows: Sequence[dict[str, Any]], traj_rows: Sequence[dict[st
     idx = {(s["solver"], s["level"]): s for s in by_solver}
     parts += ["## Success rate (%)", "",
               md_table(["solver", *levels],
-                        [[s, *(fmt(idx[s, lv]["success"], "pct") if (s, lv) in idx else "—"
-                               for lv in levels)] for s in solvers]), ""]
+                       [[s, *(fmt(idx[s, lv]["success"], "pct") if (s, lv) in idx else "—"
+                              for lv in levels)] for s in solvers]), ""]
     parts += ["## Runtime: shifted geometric mean (shm, 1.0 is the best)", "",
               md_table(["solver", *levels],
-                        [[s, *(fmt(idx[s, lv]["sgm_ratio"], "x") if (s, lv) in idx else "—"
-                               for lv in levels)] for s in solvers]), ""]
+                       [[s, *(fmt(idx[s, lv]["sgm_ratio"], "x") if (s, lv) in idx else "—"
+                              for lv in levels)] for s in solvers]), ""]
     parts += ["## Max error against the closed form", "",
               "max |θ̇ − θ̇_closed| in rad/s, and in brackets relative to max(1, ‖θ̇_closed‖∞) "
               "(the scale of qprr's cross-check tolerance; near singularities θ̇ reaches 1e4 "
               "rad/s).", "",
               md_table(["solver", *levels],
-                        [[s, *(f"{fmt(idx[s, lv]['max_error'], 'e')} "
-                               f"({fmt(idx[s, lv]['max_error_rel'], 'e')})"
-                               if (s, lv) in idx else "—" for lv in levels)]
-                         for s in solvers]), ""]
+                       [[s, *(f"{fmt(idx[s, lv]['max_error'], 'e')} "
+                              f"({fmt(idx[s, lv]['max_error_rel'], 'e')})"
+                              if (s, lv) in idx else "—" for lv in levels)]
+                        for s in solvers]), ""]
 
     details = summarize(qp_rows)
     parts += ["## Per solver × variant × level", "",
@@ -200,6 +240,13 @@ def format_report(qp_rows: Sequence[dict[str, Any]], traj_rows: Sequence[dict[st
               "no θ̇ with Jθ̇ = ξ. The right answer is a failure: qprr reports "
               "`InfeasibleError` after the backend fails. `claimed` counts calls where the "
               "backend reported a solution anyway.", "", _infeasible_table(qp_rows, levels), ""]
+    parts += ["## Refused (well-posed)", "",
+              "A refusal is a `SolverError` (status `failed`) or a failed cross-check (a "
+              "`CrossCheckError` under qprr's default policy, a warning here) on a problem "
+              "whose condition bound (the variant's `condition_bound(J)`) is below "
+              f"{WELL_POSED_CONDITION:.0e}, infeasible and singular cases excepted. `fallbacks` "
+              "counts the calls a fallback solver answered (`qprr.Solution.fallback`).", "",
+              _refusal_table(qp_rows), ""]
     parts += ["## Failures on feasible cases", "", _failure_table(qp_rows), ""]
     if traj_rows:
         parts += ["## Whole trajectories", "",
@@ -263,6 +310,16 @@ def _infeasible_table(qp_rows: Sequence[dict[str, Any]], levels: Sequence[str]) 
                      c["claimed"]])
     return md_table(["solver", "level", "calls", "InfeasibleError", "other failure",
                       "claimed"], body)
+
+
+def _refusal_table(qp_rows: Sequence[dict[str, Any]]) -> str:
+    body = []
+    for r in refusals(qp_rows):
+        answered = ", ".join(f"{k} {v}" for k, v in sorted(r["fallback_solvers"].items()))
+        body.append([r["solver"], r["level"], r["well_posed"], r["refused"],
+                     fmt(r["refused_pct"], "pct"), r["fallbacks"], answered or "—"])
+    return md_table(["solver", "level", "well-posed calls", "refused (well-posed)",
+                     "refused %", "fallbacks", "answered by"], body)
 
 
 def _failure_table(qp_rows: Sequence[dict[str, Any]]) -> str:

@@ -16,11 +16,19 @@ from typing import Any
 
 import numpy as np
 
-from qprr import JointLimits, Robot, Variant, installed_backends, resolved_rate, solve
+from qprr import (
+    JointLimits,
+    Robot,
+    Solution,
+    Variant,
+    installed_backends,
+    resolved_rate,
+    solve,
+)
 from qprr.backends import Backend, BackendResult, QpsolversBackend
 from qprr.compare.cases import Case, make_limits, make_variant
 from qprr.compare.config import LEVEL_TOLERANCE, CompareConfig, level_settings
-from qprr.compare.metrics import qp_metrics
+from qprr.compare.metrics import is_refusal, qp_metrics
 from qprr.demo import demo_path
 from qprr.errors import (
     CrossCheckWarning,
@@ -141,7 +149,8 @@ def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
         "sigma_min": case.sigma_min, "expected": ref.expected, "status": "", "success": False,
         "error_closed_form": nan, "error_closed_form_rel": nan, "deviation": nan,
         "cross_check": "", "n_active": 0, "reference_n_active": ref.n_active,
-        "multipliers": "", "message": "",
+        "multipliers": "", "message": "", "condition_bound": variant.condition_bound(case.J),
+        "refused": False, "fallback": "",
     }
     if isinstance(backend, SolverError):
         row.update(status="missing", message=str(backend))
@@ -164,11 +173,18 @@ def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
             status, message = "error", f"{type(err).__name__}: {err}"
         except Exception as err:  # a backend's own exception type: still a recorded failure
             status, message = "error", f"{type(err).__name__}: {err}"
-    row["runtime"] = rec.elapsed
-    row["status"] = status
-    row["message"] = message
-    if sol is None or rec.problem is None or rec.result is None:
-        return row
+    row.update(runtime=rec.elapsed, status=status, message=message)
+    if sol is not None and rec.problem is not None and rec.result is not None:
+        _describe(row, sol, rec, ref, caught)
+    row["refused"] = is_refusal(row)
+    return row
+
+
+def _describe(row: dict[str, Any], sol: Solution, rec: _Recorder, ref: _Reference,
+              caught: list[warnings.WarningMessage]) -> None:
+    """Fill in what a solved call tells: qpbenchmark's metrics, the cross-check, the error
+    against the reference and the fallback that answered, if any."""
+    assert rec.problem is not None and rec.result is not None
     warned = [str(w.message) for w in caught if issubclass(w.category, CrossCheckWarning)]
     x = sol.qdot
     P, q, A, b, lb, ub = rec.problem
@@ -179,18 +195,19 @@ def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
     except Exception as err:  # never let a metric crash the sweep
         primal = dual = gap = math.inf
         source = f"error: {type(err).__name__}: {err}"
-    tol = LEVEL_TOLERANCE[level]
+    tol = LEVEL_TOLERANCE[row["level"]]
     row.update(
         found=True, primal_residual=primal, dual_residual=dual, duality_gap=gap,
         success=bool(primal < tol and dual < tol and gap < tol), deviation=sol.deviation,
         cross_check="fail" if warned else "pass", n_active=sol.n_active, multipliers=source,
         message="; ".join(warned),
     )
+    fallback = getattr(sol, "fallback", None)  # set by qprr versions that fall back
+    row["fallback"] = "" if fallback is None else str(fallback)
     if ref.closed_form is not None:
         error = float(np.max(np.abs(x - ref.closed_form)))
         row["error_closed_form"] = error
         row["error_closed_form_rel"] = error / max(1.0, float(np.max(np.abs(ref.closed_form))))
-    return row
 
 
 def case_rows(case: Case, config: CompareConfig) -> list[dict[str, Any]]:
