@@ -131,10 +131,11 @@ class RateField:
     :class:`~qprr.stepper.Stepper`, which keeps the solver model and Jacobian buffer)."""
 
     def __init__(self, robot: Robot, ref: _Reference, variant: Variant, frame: str,
-                 limits: JointLimits | None, gain: float, backend: Backend, cross_check: str):
+                 limits: JointLimits | None, gain: float, backend: Backend, cross_check: str,
+                 fallback: bool = True):
         self.robot, self.ref, self.frame, self.gain = robot, ref, frame, gain
         self.stepper = Stepper(robot, variant, limits=limits, frame=frame, solver=backend,
-                               cross_check=cross_check)
+                               cross_check=cross_check, fallback=fallback)
 
     def twist(self, t: float, k: int, g: np.ndarray | None, xi: np.ndarray | None = None
               ) -> np.ndarray:
@@ -171,6 +172,7 @@ def resolved_rate(
     gain: float = 0.0,
     solver: str | Backend | None = None,
     cross_check: str = "raise",
+    fallback: bool = True,
     rtol: float = 1e-8,
     atol: float = 1e-10,
     progress: Callable[[float], None] | None = None,
@@ -201,6 +203,8 @@ def resolved_rate(
             (:func:`qprr.backends.trajectory_backend`); pass ``qprr.get_backend(name)`` for the
             plain qpsolvers path.
         cross_check: ``"raise"``, ``"warn"`` or ``"off"`` (see :func:`qprr.solve`).
+        fallback: The failure policy of :func:`qprr.solve`: a refused or failing step is
+            retried on the exact backends (daqp, quadprog); False to get the first error.
         rtol: Relative tolerance of ``"rk45"``.
         atol: Absolute tolerance of ``"rk45"``.
         progress: Optional callable receiving the fraction of samples done (for a progress bar).
@@ -232,7 +236,7 @@ def resolved_rate(
         q0 = limits.check_configuration(q0)
     ref = motion_reference(motion, dt, twist, frame)
     field = RateField(robot, ref, variant, frame, limits, gain, trajectory_backend(solver),
-                       cross_check)
+                       cross_check, fallback)
     method = f"resolved_rate/{integrator}/{variant.name}"
     if integrator == "rk45":
         step = partial(_rk45_step, rtol=rtol, atol=atol)

@@ -133,9 +133,10 @@ def is_refusal(row: dict[str, Any]) -> bool:
 def refusals(rows: Sequence[dict[str, Any]], by: Sequence[str] = ("solver", "level")
              ) -> list[dict[str, Any]]:
     """Per group of QP rows: ``calls``, ``well_posed`` calls, ``refused`` among them and
-    ``refused_pct`` (nan without a well-posed call), and ``fallbacks``, the calls that a
-    fallback solver answered (``qprr.Solution.fallback``), with ``fallback_solvers`` counting
-    which one."""
+    ``refused_pct`` (nan without a well-posed call) by the backend on its own
+    (``fallback=False``); ``fallbacks``, the refused calls that qprr's default failure policy
+    answered on an exact backend, with ``fallback_solvers`` counting which one, and
+    ``refused_default``, those it could not answer either."""
     groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r.get("record", "qp") == "qp":
@@ -144,10 +145,12 @@ def refusals(rows: Sequence[dict[str, Any]], by: Sequence[str] = ("solver", "lev
     for key, rs in groups.items():
         well_posed = sum(is_well_posed(r) for r in rs)
         refused = sum(is_refusal(r) for r in rs)
-        answered_by = Counter(str(r["fallback"]) for r in rs if r.get("fallback"))
+        answered_by = Counter(str(r["fallback"]) for r in rs
+                              if r.get("fallback") and r["fallback"] != "refused")
         out.append({
             **dict(zip(by, key, strict=True)), "calls": len(rs), "well_posed": well_posed,
             "refused": refused,
+            "refused_default": sum(r.get("fallback") == "refused" for r in rs),
             "refused_pct": 100.0 * refused / well_posed if well_posed else float("nan"),
             "fallbacks": sum(answered_by.values()), "fallback_solvers": dict(answered_by),
         })

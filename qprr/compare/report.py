@@ -244,8 +244,10 @@ def format_report(qp_rows: Sequence[dict[str, Any]], traj_rows: Sequence[dict[st
               "A refusal is a `SolverError` (status `failed`) or a failed cross-check (a "
               "`CrossCheckError` under qprr's default policy, a warning here) on a problem "
               "whose condition bound (the variant's `condition_bound(J)`) is below "
-              f"{WELL_POSED_CONDITION:.0e}, infeasible and singular cases excepted. `fallbacks` "
-              "counts the calls a fallback solver answered (`qprr.Solution.fallback`).", "",
+              f"{WELL_POSED_CONDITION:.0e}, infeasible and singular cases excepted. "
+              "`fallbacks` counts the refused calls that qprr's default failure policy "
+              "answered on an exact backend (`qprr.Solution.fallback`); the last column, "
+              "those it could not.", "",
               _refusal_table(qp_rows), ""]
     parts += ["## Failures on feasible cases", "", _failure_table(qp_rows), ""]
     if traj_rows:
@@ -317,9 +319,10 @@ def _refusal_table(qp_rows: Sequence[dict[str, Any]]) -> str:
     for r in refusals(qp_rows):
         answered = ", ".join(f"{k} {v}" for k, v in sorted(r["fallback_solvers"].items()))
         body.append([r["solver"], r["level"], r["well_posed"], r["refused"],
-                     fmt(r["refused_pct"], "pct"), r["fallbacks"], answered or "—"])
+                     fmt(r["refused_pct"], "pct"), r["fallbacks"], answered or "—",
+                     r["refused_default"]])
     return md_table(["solver", "level", "well-posed calls", "refused (well-posed)",
-                     "refused %", "fallbacks", "answered by"], body)
+                     "refused %", "fallbacks", "answered by", "refused, default policy"], body)
 
 
 def _failure_table(qp_rows: Sequence[dict[str, Any]]) -> str:

@@ -161,7 +161,7 @@ def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
         warnings.simplefilter("always", CrossCheckWarning)
         try:
             sol = solve(case.J, case.xi, variant, limits=limits, q=case.q, dt=config.dt,
-                        solver=rec, cross_check="warn")
+                        solver=rec, cross_check="warn", fallback=False)
             status, message = "solved", ""
         except SingularJacobianError as err:
             status, message = "singular", str(err)
@@ -177,7 +177,21 @@ def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
     if sol is not None and rec.problem is not None and rec.result is not None:
         _describe(row, sol, rec, ref, caught)
     row["refused"] = is_refusal(row)
+    if row["refused"]:
+        row["fallback"] = _default_policy(case, variant, limits, backend, config)
     return row
+
+
+def _default_policy(case: Case, variant: Variant, limits: JointLimits | None,
+                    backend: Backend, config: CompareConfig) -> str:
+    """What qprr's default failure policy makes of a problem the backend refused: the exact
+    backend whose answer passed (``qprr.Solution.solver``), or ``"refused"``."""
+    try:
+        sol = solve(case.J, case.xi, variant, limits=limits, q=case.q, dt=config.dt,
+                    solver=backend)
+    except QprrError:
+        return "refused"
+    return sol.solver if sol.fallback is not None else ""
 
 
 def _describe(row: dict[str, Any], sol: Solution, rec: _Recorder, ref: _Reference,
@@ -202,8 +216,6 @@ def _describe(row: dict[str, Any], sol: Solution, rec: _Recorder, ref: _Referenc
         cross_check="fail" if warned else "pass", n_active=sol.n_active, multipliers=source,
         message="; ".join(warned),
     )
-    fallback = getattr(sol, "fallback", None)  # set by qprr versions that fall back
-    row["fallback"] = "" if fallback is None else str(fallback)
     if ref.closed_form is not None:
         error = float(np.max(np.abs(x - ref.closed_form)))
         row["error_closed_form"] = error
@@ -243,7 +255,7 @@ def _plan(robot: Any, path: Any, variant: Variant, limits: JointLimits, backend:
             traj = resolved_rate(robot, path, robot.home, variant, dt=config.trajectory_dt,
                                  integrator=config.trajectory_integrator, limits=limits,
                                  gain=config.trajectory_gain, solver=backend,
-                                 cross_check="warn")
+                                 cross_check="warn", fallback=False)
             status, message = "solved", ""
         except QprrError as err:
             traj = err.partial

@@ -60,15 +60,17 @@ def test_refusal_rate_counts_failures_on_well_posed_problems_only(
     daqp_well_posed = sum(well_posed(r) for r in refusing_rows if r["solver"] == "daqp")
     assert stats["daqp"]["well_posed"] == daqp_well_posed > 0
     assert stats["daqp"]["refused"] == 0 and stats["daqp"]["refused_pct"] == 0.0
-    fallbacks = sum(bool(r["fallback"]) for r in refusing_rows if r["solver"] == "osqp")
-    assert stats["osqp"]["fallbacks"] == fallbacks
+    fallbacks = sum(r["fallback"] == "daqp" for r in refusing_rows if r["solver"] == "osqp")
+    # qprr's default policy answers every well-posed problem osqp refused, on daqp.
+    assert stats["osqp"]["fallbacks"] == fallbacks == n_refused
+    assert stats["osqp"]["refused_default"] == 0
 
     paths = compare.write_report(refusing_rows, tmp_path, REFUSING)
     report = paths["report"].read_text(encoding="utf-8")
     section = report.split("## Refused (well-posed)", 1)[1].split("\n## ", 1)[0]
     assert "| refused (well-posed) |" in section
     assert f"| osqp | default | {n_well_posed} | {n_refused} | 100 | {fallbacks} |" in section
-    assert f"| daqp | default | {daqp_well_posed} | 0 | 0 | 0 | — |" in section
+    assert f"| daqp | default | {daqp_well_posed} | 0 | 0 | 0 | — | 0 |" in section
     assert "## Failures on feasible cases" in report
     header, csv_rows = read_csv(paths["results"])
     assert header[-3:] == ["condition_bound", "refused", "fallback"]

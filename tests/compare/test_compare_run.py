@@ -107,8 +107,9 @@ def test_osqp_with_polishing_prints_nothing_without_constraints(
     backend = compare_rows.backend_for("osqp", "accurate", compare.CompareConfig())
     capfd.readouterr()
     x_polished = polished.solve(P, q, None, None, None, None).x
-    # OSQP says so when asked to polish without an active constraint (the reason for this)
-    assert "Polishing not needed" in capfd.readouterr().out
+    # QpsolversBackend itself turns polishing off on a problem without constraints, where OSQP
+    # would print "Polishing not needed".
+    assert capfd.readouterr().out == ""
     x = backend.solve(P, q, None, None, None, None).x
     assert capfd.readouterr().out == ""
     np.testing.assert_allclose(x, x_polished, rtol=0, atol=1e-12)
