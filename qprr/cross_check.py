@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from qprr.errors import CrossCheckError, CrossCheckWarning
+from qprr.errors import CrossCheckError, CrossCheckWarning, QprrError, SingularJacobianError
 from qprr.variants import Variant
 
 #: Absolute part of the tolerance (for answers that are 0 or nearly so).
@@ -34,6 +34,9 @@ ATOL = 1e-13
 MAX_RELATIVE = 1e-6
 
 _EPS = float(np.finfo(float).eps)
+
+#: The problem of a row whose closed form is singular (it becomes a SingularJacobianError).
+SINGULAR = "the closed form is singular (the Jacobian lost rank)"
 
 
 @dataclass
@@ -60,8 +63,12 @@ class Check:
         flagged = np.array([bool(p) for p in self.problems], dtype=bool)
         return np.flatnonzero((self.deviation > self.tolerance) | flagged)
 
-    def error(self, k: int, solver: str) -> CrossCheckError:
-        """The CrossCheckError of row k."""
+    def error(self, k: int, solver: str, J: np.ndarray) -> QprrError:
+        """The error of row k (whose Jacobian is J): SingularJacobianError when its closed
+        form is singular, else CrossCheckError."""
+        if self.problems[k] == SINGULAR:
+            s = np.linalg.svd(J, compute_uv=False)
+            return SingularJacobianError(s[-1], np.inf if s[-1] == 0.0 else s[0] / s[-1], 0.0)
         return CrossCheckError(float(self.deviation[k]), float(self.tolerance[k]), solver,
                                self.problems[k])
 
@@ -136,7 +143,7 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     for k in range(K):
         if not variant.strictly_convex(J[k]):  # the minimizer is unique only in task space
             deviation[k] = float(np.abs(J[k] @ (x[k] - closed[k])).max())
-    deviation[[bool(p) and "singular" in p for p in problems]] = np.inf
+    deviation[[p == SINGULAR for p in problems]] = np.inf
     scale = np.abs(closed).max(axis=1) if n else np.zeros(K)
     atol = ATOL if floor else 0.0  # a tolerance the caller chose is taken as it is
     tolerance = tol * scale + atol
@@ -176,11 +183,11 @@ def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, rows: np.ndarra
                 closed[k] = variant.closed_form_restricted(J[k], xi[k], ~pattern, fixed[i])
         except np.linalg.LinAlgError:
             for k in members:
-                problems[k] = "the closed form is singular (the Jacobian lost rank)"
+                problems[k] = SINGULAR
                 closed[k] = 0.0
         bad = ~np.isfinite(closed[members]).all(axis=1)
         for k in members[bad]:
-            problems[k] = "the closed form is singular (the Jacobian lost rank)"
+            problems[k] = SINGULAR
             closed[k] = 0.0
 
 

@@ -16,7 +16,7 @@ from qprr.backends import Backend, trajectory_backend
 from qprr.errors import IKError, InputError, QprrError
 from qprr.lie import body_error, check_pose
 from qprr.limits import JointLimits
-from qprr.resolved_rate import RateField, assemble_trajectory, motion_reference
+from qprr.reference import RateField, assemble_trajectory, motion_reference
 from qprr.robot import Robot
 from qprr.solve import solve
 from qprr.trajectory import JointTrajectory

@@ -20,16 +20,22 @@ Every entry point — :func:`qprr.solve`, :class:`qprr.Stepper` (``step``, ``run
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from scipy.optimize import linprog
 
 from qprr.backends import FALLBACKS, Backend, BackendResult, backend
+from qprr.constraints import Constraint
 from qprr.cross_check import Check, active_mask, cross_check, report
-from qprr.errors import CrossCheckError, InfeasibleError, InputError, QprrError, SolverError
-from qprr.limits import JointLimits
+from qprr.errors import (
+    CrossCheckError,
+    InfeasibleError,
+    InputError,
+    QprrError,
+    SingularJacobianError,
+    SolverError,
+)
 from qprr.solution import Solution, Solutions
 from qprr.variants import Variant
 
@@ -37,18 +43,17 @@ from qprr.variants import Variant
 BOUND_SLACK = 1e-9
 
 
-def as_constraints(limits: Any, n: int) -> list[JointLimits]:
-    """``limits`` (None, one constraint or a sequence of them) as a list of constraints on n
-    joints, or InputError. A constraint is anything with ``n``, ``bounded``, ``joint_name(i)``
-    and ``rate_bounds(q, dt, out)`` (see :class:`~qprr.limits.JointLimits`)."""
+def as_constraints(limits: Any, n: int) -> list[Constraint]:
+    """``limits`` (None, one :class:`~qprr.constraints.Constraint` such as
+    :class:`~qprr.limits.JointLimits`, or a sequence of them) as a list of constraints on n
+    joints, or InputError."""
     if limits is None:
         return []
-    items = list(limits) if isinstance(limits, Sequence) and not isinstance(limits, str) \
-        else [limits]
+    items = list(limits) if isinstance(limits, (list, tuple)) else [limits]
     for c in items:
-        if not all(hasattr(c, a) for a in ("n", "bounded", "joint_name", "rate_bounds")):
-            raise InputError("limits", f"expected qprr.JointLimits (or a constraint with n, "
-                                       f"bounded, joint_name, rate_bounds), got {c!r}.")
+        if not isinstance(c, Constraint):
+            raise InputError("limits", f"expected qprr.JointLimits, a qprr.constraints."
+                                       f"Constraint or a list of them, got {c!r}.")
         if c.n != n:
             raise InputError("limits", f"has {c.n} joints but the problem has {n}.")
     return items
@@ -73,7 +78,7 @@ class Kernel:
         fallback: Apply the failure policy (retry on the exact backends).
     """
 
-    def __init__(self, variant: Variant, constraints: list[JointLimits], solver: Backend, n: int,
+    def __init__(self, variant: Variant, constraints: list[Constraint], solver: Backend, n: int,
                  *, cross_check: str = "raise", tolerance: float | None = None,
                  fallback: bool = True) -> None:
         self.variant, self.constraints, self.backend, self.n = variant, constraints, solver, n
@@ -105,7 +110,7 @@ class Kernel:
         else:
             lb, ub = first.rate_bounds(q, dt, out=out)
         for c in rest:
-            lo, hi = c.rate_bounds(q, dt)
+            lo, hi = c.bounds(q, dt) if q is None or dt is None else c.rate_bounds(q, dt)
             np.maximum(lb, lo, out=lb)
             np.minimum(ub, hi, out=ub)
         if rest and (lb > ub).any():
@@ -171,7 +176,9 @@ class Kernel:
             return self.fall_back(J, xi, lb, ub, err)
         sol, chk = self._one(J, xi, result, lb, ub, self.backend.name)
         if chk is not None and chk.failed().size:
-            err = chk.error(0, self.backend.name)
+            err = chk.error(0, self.backend.name, J)
+            if not isinstance(err, CrossCheckError):
+                raise err  # a singular closed form: no backend can change that
             try:
                 return self.fall_back(J, xi, lb, ub, err)
             except QprrError:
@@ -190,7 +197,7 @@ class Kernel:
         """The failure policy for an answer that failed with ``err``: the first exact
         fallback whose answer passes its check, or ``err`` raised."""
         if not self.fallback:
-            raise err
+            raise self._explained(J, err)
         reason = f"{self.backend.name}: {err}"
         for name in FALLBACKS:
             if name == self.backend.name and err.__class__ is not CrossCheckError:
@@ -205,7 +212,17 @@ class Kernel:
             sol, chk = self._one(J, xi, result, lb, ub, name, reason)
             if chk is None or not chk.failed().size:
                 return sol
-        raise err
+        raise self._explained(J, err)
+
+    def _explained(self, J: np.ndarray, err: QprrError) -> QprrError:
+        """``err``, or SingularJacobianError when an equality-constrained problem failed on a
+        numerically rank-deficient J (σ_min ≤ max(m, n)·ε·σ_max), which is the reason."""
+        if self.variant.equality_constrained and J.shape[0] < J.shape[1]:
+            s = np.linalg.svd(J, compute_uv=False)
+            if s[-1] <= max(J.shape) * np.finfo(float).eps * s[0]:
+                return SingularJacobianError(s[-1], np.inf if s[-1] == 0 else s[0] / s[-1],
+                                             max(J.shape) * np.finfo(float).eps)
+        return err
 
     def _fallback_backend(self, name: str) -> Backend | None:
         if name not in self._fallbacks:

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from qprr.constraints import Constraint
 from qprr.errors import InfeasibleError, InputError
 from qprr.validation import check_positive, check_scalar, frozen, real_array
 
@@ -29,7 +30,7 @@ POSITION_SLACK = 1e-9
 
 
 @dataclass(frozen=True)
-class JointLimits:
+class JointLimits(Constraint):
     """Joint position limits (and optionally velocity limits) for the QP.
 
     Args:
@@ -87,10 +88,6 @@ class JointLimits:
     def n(self) -> int:
         """Number of joints."""
         return int(self.q_min.size)
-
-    def joint_name(self, i: int) -> str:
-        """Name of joint i (its index when no names were given)."""
-        return str(self.names[i]) if self.names is not None else f"joint {i}"
 
     def check_configuration(self, q: np.ndarray) -> np.ndarray:
         """q clipped by round-off into its limits; InfeasibleError when q is really outside."""

@@ -13,7 +13,6 @@ A gain K > 0 closes the loop: ξ ← ξ + K·log(g(θ)⁻¹ g*(t)) (body frame; 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from functools import partial
 from typing import Any
 
@@ -23,139 +22,16 @@ from scipy.integrate import solve_ivp
 from qprr.backends import Backend, trajectory_backend
 from qprr.errors import InputError, QprrError, SolverError
 from qprr.kernel import euler
-from qprr.lie import inverse, log, pose_error
 from qprr.limits import JointLimits
+from qprr.reference import RateField, Reference, assemble_trajectory, motion_reference
 from qprr.robot import Robot
 from qprr.solution import Solution
-from qprr.stepper import Stepper
 from qprr.trajectory import JointTrajectory
 from qprr.validation import FRAMES, check_positive
 from qprr.variants import Variant
 
 INTEGRATORS = ("euler", "rk4", "rk45")
 TWISTS = ("log", "naive", "exact")
-
-
-@dataclass
-class _Reference:
-    """The desired motion as the integrators need it: g*(t), ξ(t) and the sample times."""
-
-    t: np.ndarray
-    pose: Callable[[float], np.ndarray]
-    twist: Callable[[float, int], np.ndarray]  # ξ(t) within segment k = [t_k, t_{k+1}]
-    poses: np.ndarray
-    node_twists: np.ndarray | None = None  # ξ(t_k) estimates for the sample rates (N, 6)
-
-
-def motion_reference(motion: Any, dt: float | None, twist: str, frame: str) -> _Reference:
-    """Sample times, g*(t) and ξ(t) for a path (sampled every dt) or for waypoints."""
-    is_path = hasattr(motion, "body_twist") and hasattr(motion, "sample")
-    if is_path:
-        if dt is None:
-            raise InputError("dt", "a continuous path needs the sample step dt (s).")
-        waypoints = motion.sample(dt)
-    else:
-        if not (hasattr(motion, "twists") and hasattr(motion, "poses")):
-            raise InputError("motion", f"expected a qprr path or Waypoints, got {type(motion)}.")
-        waypoints = motion if dt is None else _resample(motion, dt)
-    if twist == "exact":
-        if not is_path:
-            raise InputError("twist", "'exact' needs a continuous path; waypoints give 'log' "
-                                      "or 'naive' twists.")
-        exact = motion.body_twist if frame == "body" else motion.spatial_twist
-
-        def twist_fn(t: float, k: int) -> np.ndarray:
-            return exact(t)
-
-        pose_fn = motion.pose
-    else:
-        table = waypoints.twists(method=twist, frame=frame)
-
-        def twist_fn(t: float, k: int) -> np.ndarray:
-            # constant over segment k, including at its right end t_{k+1} (RK stages)
-            return table[min(k, len(table) - 1)]
-
-        pose_fn = motion.pose if is_path else waypoints.interpolate
-        if is_path and twist == "log":
-            # The path knows ξ(t_k) exactly: the sample rates use it (the log twists, exact
-            # over each segment, still drive the integration).
-            exact = motion.body_twist if frame == "body" else motion.spatial_twist
-            nodes = np.array([exact(tk) for tk in waypoints.t])
-        else:
-            nodes = node_twists(table, waypoints.t)
-        return _Reference(t=waypoints.t, pose=pose_fn, twist=twist_fn, poses=waypoints.poses,
-                          node_twists=nodes)
-    return _Reference(t=waypoints.t, pose=pose_fn, twist=twist_fn, poses=waypoints.poses)
-
-
-def node_twists(segment_twists: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """ξ(t_k) at the waypoints from the segment twists ξ_k, which hold at the midpoints.
-
-    Interior: (Δt_k ξ_{k−1} + Δt_{k−1} ξ_k)/(Δt_{k−1} + Δt_k), the linear interpolation of the
-    midpoint values (second order); ends: the adjacent segment's twist (extrapolating would
-    overshoot a motion that starts or stops at rest). The segment twists integrate the motion
-    exactly; these node values give the spline slopes θ̇_k = J^†(θ_k) ξ(t_k), which the
-    segment twist would otherwise lead by half a step.
-    """
-    xi = np.asarray(segment_twists)
-    n_seg = len(xi)
-    if n_seg == 1:
-        return np.repeat(xi, 2, axis=0)
-    dt = np.diff(t)
-    out = np.empty((n_seg + 1, xi.shape[1]))
-    a, b = dt[:-1, None], dt[1:, None]
-    out[1:-1] = (b * xi[:-1] + a * xi[1:]) / (a + b)
-    out[0] = xi[0]
-    out[-1] = xi[-1]
-    return out
-
-
-def _resample(waypoints: Any, dt: float) -> Any:
-    from qprr.waypoints import Waypoints
-
-    t = np.arange(waypoints.t[0], waypoints.t[-1], dt)
-    if waypoints.t[-1] - t[-1] > 1e-12:
-        t = np.append(t, waypoints.t[-1])
-    return Waypoints(t, np.stack([waypoints.interpolate(tk) for tk in t]))
-
-
-def _error_twist(g: np.ndarray, g_des: np.ndarray, frame: str) -> np.ndarray:
-    """Pose error as a twist: log(g⁻¹g*) in the body frame, log(g*g⁻¹) in the spatial frame."""
-    if frame == "body":
-        return log(inverse(g) @ g_des)
-    return log(g_des @ inverse(g))
-
-
-class RateField:
-    """θ̇ = f(t, θ) = J^†(θ)(ξ(t) + K·e(θ, t)), one checked QP per evaluation (through a
-    :class:`~qprr.stepper.Stepper`, which keeps the solver model and Jacobian buffer)."""
-
-    def __init__(self, robot: Robot, ref: _Reference, variant: Variant, frame: str,
-                 limits: JointLimits | None, gain: float, backend: Backend, cross_check: str,
-                 fallback: bool = True):
-        self.robot, self.ref, self.frame, self.gain = robot, ref, frame, gain
-        self.stepper = Stepper(robot, variant, limits=limits, frame=frame, solver=backend,
-                               cross_check=cross_check, fallback=fallback)
-
-    def twist(self, t: float, k: int, g: np.ndarray | None, xi: np.ndarray | None = None
-              ) -> np.ndarray:
-        """ξ(t) (segment k's, unless given) plus the closed-loop term K·e(g, t) for the current
-        pose g (not needed when K = 0)."""
-        if xi is None:
-            xi = self.ref.twist(t, k)
-        if self.gain:
-            ref = self.ref  # g*(t): the sampled pose when t is the sample time t_k
-            desired = ref.poses[k] if k < len(ref.t) and t == ref.t[k] else ref.pose(t)
-            xi = xi + self.gain * _error_twist(g, desired, self.frame)
-        return xi
-
-    def __call__(self, t: float, q: np.ndarray, dt: float, k: int,
-                 xi: np.ndarray | None = None) -> Solution:
-        """The checked solve at time t in segment k, configuration q, step dt (twist ξ given,
-        or that of the reference)."""
-        J = self.stepper.jacobian(q)
-        xi = self.twist(t, k, self.stepper.pose() if self.gain else None, xi)
-        return self.stepper.solve(J, xi, q, dt)
 
 
 def resolved_rate(
@@ -349,7 +225,7 @@ def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
     return q_next, first[0].qdot, stats["dev"], stats["n_act"], stats["time"]
 
 
-def _node_rates(field: RateField, ref: _Reference, qs: list[np.ndarray],
+def _node_rates(field: RateField, ref: Reference, qs: list[np.ndarray],
                 diags: list) -> QprrError | None:
     """Replace each sample's rate by J^†(θ_k) ξ(t_k) with the node twist, in one batch after
     the loop (:meth:`~qprr.stepper.Stepper.rates_at`, the cross-checks done together); the
@@ -373,39 +249,6 @@ def _node_rates(field: RateField, ref: _Reference, qs: list[np.ndarray],
         diags[k] = (sols.qdot[k], max(dev, float(sols.deviation[k])),
                     max(n_act, int(n_active[k])), st + float(sols.solve_time[k]))
     return error
-
-
-def assemble_trajectory(robot: Robot, ref: _Reference, qs: list[np.ndarray], diags: list,
-                        frame: str, method: str) -> JointTrajectory:
-    """Batch diagnostics after the loop: FK, task errors, σ_min and manipulability."""
-    N = len(qs)
-    n = robot.n
-    q = np.array(qs).reshape(N, n)
-    qdot = np.full((N, n), np.nan)
-    dev = np.full(N, np.nan)
-    n_act = np.zeros(N)
-    st = np.full(N, np.nan)
-    for k, (qd, d, a, tm) in enumerate(diags[:N]):
-        qdot[k], dev[k], n_act[k], st[k] = qd, d, a, tm
-    t = ref.t[:N]
-    poses = np.empty((N, 4, 4))
-    desired = np.array(ref.poses[:N], dtype=np.float64).reshape(N, 4, 4)  # g*(t_k) as sampled
-    pos_err = np.empty(N)
-    rot_err = np.empty(N)
-    sigma = np.empty(N)
-    manip = np.empty(N)
-    for k in range(N):
-        g, J = robot.fk_jacobian(q[k], frame)
-        poses[k] = g
-        pos_err[k], rot_err[k] = pose_error(g, desired[k])
-        s = np.linalg.svd(J, compute_uv=False)
-        sigma[k] = s[-1]
-        # Yoshikawa manipulability √det(JJᵀ) = ∏σ_i (√det(JᵀJ) for a tall J) (L&P §5.4).
-        manip[k] = float(np.prod(s))
-    return JointTrajectory(t=t, q=q, qdot=qdot, joint_names=list(robot.joint_names), pose=poses,
-                           pose_desired=desired, position_error=pos_err, rotation_error=rot_err,
-                           sigma_min=sigma, manipulability=manip, deviation=dev, n_active=n_act,
-                           solve_time=st, method=method)
 
 
 __all__ = ["resolved_rate"]

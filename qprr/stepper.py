@@ -27,7 +27,7 @@ import numpy as np
 
 from qprr.backends import Backend, resolve
 from qprr.cross_check import Check, report
-from qprr.errors import InputError, QprrError, SolverError
+from qprr.errors import CrossCheckError, InputError, QprrError, SolverError
 from qprr.kernel import Kernel, as_constraints, euler
 from qprr.robot import Robot
 from qprr.solution import Solution, Solutions
@@ -274,7 +274,7 @@ class Stepper:
                     failure, c1 = err, k
                     break
                 if chained:
-                    np.add(qk, hk * X[k], out=Q[k + 1])
+                    Q[k + 1] = euler(qk, hk, X[k])
             rows = slice(c0, c1)
             part, chk = kernel.check(Js[:c1 - c0], xi[rows], X[rows],
                                      *((None, None) if B is None else (B[rows, 0], B[rows, 1])),
@@ -286,7 +286,7 @@ class Stepper:
             elif redo is not None:  # the run goes on from the mended step
                 failure = None  # (a later failure came from the steps this one discarded)
                 if chained:
-                    np.add(Q[c0 - 1], self._h(steps, h, c0 - 1) * redo, out=Q[c0])
+                    Q[c0] = euler(Q[c0 - 1], self._h(steps, h, c0 - 1), redo)
         sols = Solutions.concatenate(parts) if parts else kernel.check(
             Js[:0], xi[:0], X[:0], *((None, None) if B is None else (B[:0, 0], B[:0, 1])),
             T[:0])[0]
@@ -312,7 +312,9 @@ class Stepper:
         for i in chk.failed():
             k = c0 + int(i)
             lb, ub = (None, None) if B is None else (B[k, 0], B[k, 1])
-            err = chk.error(int(i), part.solver)
+            err = chk.error(int(i), part.solver, Js[i])
+            if not isinstance(err, CrossCheckError):
+                return k, part.head(int(i)), err
             try:
                 sol = self.kernel.fall_back(Js[i], xi[k], lb, ub, err)
             except QprrError:

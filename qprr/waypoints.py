@@ -17,7 +17,7 @@ Twists are (v, ω), SI units.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -26,9 +26,6 @@ from qprr import lie
 from qprr.errors import InputError
 from qprr.lie import rotation_angles
 from qprr.validation import FRAMES, check_choice
-
-if TYPE_CHECKING:
-    from qprr.paths import Path
 
 #: Default closeness to π (rad) at which a step's relative rotation is rejected by the log.
 PI_TOL = 1e-3
@@ -126,7 +123,7 @@ class Waypoints:
                 f"pi_tol={self.pi_tol:g})")
 
     @classmethod
-    def from_path(cls, path: Path, dt: float) -> Waypoints:
+    def from_path(cls, path: Any, dt: float) -> Waypoints:
         """Sample a continuous path: the same as ``path.sample(dt)``.
 
         Args:

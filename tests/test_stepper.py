@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 import qprr
 from qprr import lie
 from qprr.backends import EXACT_BACKENDS
-from qprr.cross_check import ATOL, cross_check
+from qprr.cross_check import cross_check
 from qprr.fastpath import DaqpBackend
 from qprr.stepper import Solutions, Stepper
 
@@ -251,7 +251,7 @@ def test_solve_uses_the_stepper_dt_and_settings():
     s = Stepper(r, qprr.Damped(rho=RHO), DT, tolerance=1e-5)
     ref = qprr.solve(J, xi, qprr.Damped(rho=RHO), tolerance=1e-5)
     assert s.solve(J, xi).tolerance == ref.tolerance == pytest.approx(
-        1e-5 * np.abs(ref.closed_form).max() + ATOL, rel=1e-12, abs=0)
+        1e-5 * np.abs(ref.closed_form).max(), rel=1e-12, abs=0)  # chosen: no ATOL
 
 
 def test_a_backend_instance_is_used_as_is():

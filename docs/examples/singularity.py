@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 import qprr
 from qprr.plot import plot_conditioning, plot_rate_limits, plot_task_error, save_figure
-from qprr.resolved_rate import node_twists
+from qprr.reference import node_twists
 
 FIGURE = Path(__file__).resolve().parents[1] / "figures" / "singularity.png"
 DT = 0.01

@@ -66,11 +66,12 @@ def singular_values(J: np.ndarray) -> np.ndarray:
 
 
 def rank_check(J: np.ndarray, rcond: float) -> None:
-    """Raise SingularJacobianError when σ_min/σ_max < rcond (σ_min over min(m, n) values)."""
+    """Raise SingularJacobianError when σ_min ≤ rcond·σ_max (σ_min over min(m, n) values; with
+    rcond = 0, an exactly singular J)."""
     s = singular_values(J)
     s_max = s[0] if s.size else 0.0
     s_min = s[-1] if s.size else 0.0
-    if s_max == 0.0 or s_min < rcond * s_max:
+    if s_max == 0.0 or s_min <= rcond * s_max:
         cond = np.inf if s_min == 0.0 else s_max / s_min
         raise SingularJacobianError(s_min, cond, rcond)
 

@@ -1,0 +1,60 @@
+"""The constraint contract: a limit on the joint rates, as the box it puts on θ̇ at (q, Δt).
+
+The step kernel (:class:`qprr.kernel.Kernel`) intersects the boxes of every constraint it is
+given — ``limits=[qprr.JointLimits.from_robot(robot), MyLimit(...)]`` — and hands the one box to
+the backend; the cross-check then certifies the answer against it. A new constraint is one
+subclass of :class:`Constraint` that defines :attr:`~Constraint.n` and
+:meth:`~Constraint.rate_bounds` (the equation of its bounds); it works in :func:`qprr.solve`,
+:class:`qprr.Stepper`, :func:`qprr.resolved_rate` (every integrator) and :func:`qprr.ik`
+unchanged. :class:`qprr.JointLimits` (position and velocity limits) is the shipped one; the guide
+page "Extending qprr" works a new one through.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from qprr.errors import InputError
+from qprr.validation import check_positive, check_vector
+
+
+class Constraint(ABC):
+    """A box lb(q, Δt) ≤ θ̇ ≤ ub(q, Δt) on the joint rates (see the module docstring).
+
+    Attributes:
+        names: Joint names for error messages (None: "joint i").
+        bounded: False when no bound can ever be finite (the kernel then passes no box).
+    """
+
+    names: Sequence[str] | None = None
+    bounded: bool = True
+
+    @property
+    @abstractmethod
+    def n(self) -> int:
+        """Number of joints."""
+
+    @abstractmethod
+    def rate_bounds(self, q: np.ndarray, dt: float,
+                    out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The box at a checked q (finite float64, shape (n,)) and step dt > 0: (lb, ub), as
+        the rows of ``out`` (2×n) when given. ±inf where there is no bound."""
+
+    def bounds(self, q: ArrayLike | None = None,
+               dt: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`rate_bounds` after checking q and dt (both required here)."""
+        if q is None or dt is None:
+            raise InputError("q/dt", f"{type(self).__name__} needs the configuration q and the "
+                                     "step dt; pass both to solve().")
+        return self.rate_bounds(check_vector(q, self.n, "q"), check_positive(dt, "dt", "s"))
+
+    def joint_name(self, i: int) -> str:
+        """Name of joint i (its index when no names were given)."""
+        return str(self.names[i]) if self.names is not None else f"joint {i}"
+
+
+__all__ = ["Constraint"]
