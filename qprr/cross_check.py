@@ -100,44 +100,12 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
             chose the tolerance).
     """
     K, n = x.shape
-    box = lb is not None and ub is not None
-    closed = np.zeros((K, n))
     problems = [""] * K
-    if box:
-        # A joint counts as at a bound within a tenth of the deviation's tolerance (the KKT
-        # rounds below correct a joint an iterative solver left just short of its bound).
-        s = 0.1 * tol * np.abs(x).max(axis=1, keepdims=True) + ATOL
-        at_upper = x >= ub - s
-        at_lower = (x <= lb + s) & ~at_upper
-        slack = 1e-3 * s
+    if lb is None or ub is None:  # no box: the variant's closed form is the reference
+        closed = _closed(variant, J, xi, problems)
+        active = np.zeros((K, n), dtype=bool)
     else:
-        at_upper = at_lower = np.zeros((K, n), dtype=bool)
-        slack = np.zeros((K, 1))
-    pending = np.ones(K, dtype=bool)
-    for _ in range(2 * n + 2):
-        rows = np.flatnonzero(pending)
-        if not rows.size:
-            break
-        _references(variant, J, xi, rows, at_lower, at_upper, lb, ub, closed, problems)
-        if not box:
-            break
-        ref, free = closed[rows], ~(at_lower[rows] | at_upper[rows])
-        over = (ref > ub[rows] + slack[rows]) & free
-        under = (ref < lb[rows] - slack[rows]) & free
-        wrong_lo, wrong_hi = _wrong_multipliers(variant, J[rows], xi[rows], ref,
-                                                at_lower[rows], at_upper[rows], tol)
-        bad = over | under | wrong_lo | wrong_hi
-        done = ~bad.any(axis=1) | np.array([bool(problems[k]) for k in rows], dtype=bool)
-        pending[rows[done]] = False
-        for i in np.flatnonzero(~done):
-            k = rows[i]
-            problems[k] = ("the QP's active set is not optimal (joints "
-                           f"{np.flatnonzero(bad[i]).tolist()})")
-        at_upper[rows] = (at_upper[rows] & ~wrong_hi) | over
-        at_lower[rows] = (at_lower[rows] & ~wrong_lo) | under
-        for k in rows[done]:
-            if problems[k].startswith("the QP's active set"):
-                problems[k] = ""
+        closed, active = _certified(variant, J, xi, x, lb, ub, tol, problems)
     diff = np.abs(x - closed)
     deviation = diff.max(axis=1) if n else np.zeros(K)
     for k in range(K):
@@ -147,7 +115,7 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     scale = np.abs(closed).max(axis=1) if n else np.zeros(K)
     atol = ATOL if floor else 0.0  # a tolerance the caller chose is taken as it is
     tolerance = tol * scale + atol
-    if floor:
+    if floor and (deviation > tolerance).any():
         for k in np.flatnonzero(deviation > tolerance):
             rel = 10.0 * _EPS * variant.condition_bound(J[k])
             if rel > tol:
@@ -158,62 +126,137 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
                         f"backend's answer can be verified to better than {rel:.0e} relative; "
                         "the problem is numerically rank-deficient whatever rcond says: use "
                         "qprr.Damped(rho=...) or a larger rcond")
-    return Check(closed, deviation, tolerance, problems, at_lower | at_upper)
+    return Check(closed, deviation, tolerance, problems, active)
+
+
+def _closed(variant: Variant, J: np.ndarray, xi: np.ndarray, problems: list[str],
+            rows: np.ndarray | None = None) -> np.ndarray:
+    """The variant's closed form of the rows (all of them by default); a singular one is
+    marked in ``problems`` and set to 0."""
+    idx = range(len(J)) if rows is None else rows
+    try:
+        if len(idx) == 1:
+            out = variant.closed_form(J[idx[0]], xi[idx[0]])[None]
+        else:
+            out = variant.closed_form_batch(J if rows is None else J[rows],
+                                            xi if rows is None else xi[rows])
+        bad = ~np.isfinite(out).all(axis=1)
+    except np.linalg.LinAlgError:
+        out = np.zeros((len(idx), J.shape[2]))
+        bad = np.ones(len(idx), dtype=bool)
+    if bad.any():
+        for i in np.flatnonzero(bad):
+            problems[idx[i]] = SINGULAR
+            out[i] = 0.0
+    return out
+
+
+def _certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
+               lb: np.ndarray, ub: np.ndarray, tol: float,
+               problems: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """References and certified active sets of K answers with boxes (the module docstring's
+    active-set rounds). Round one takes the QP's own active sets; rows without an active joint
+    whose closed form keeps within the box (the common case) are done after it."""
+    K, n = x.shape
+    # A joint counts as at a bound within a tenth of the deviation's tolerance (the KKT rounds
+    # correct a joint an iterative solver left just short of its bound).
+    s = 0.1 * tol * np.abs(x).max(axis=1, keepdims=True) + ATOL
+    at_upper = x >= ub - s
+    at_lower = (x <= lb + s) & ~at_upper
+    slack = 1e-3 * s
+    closed = np.empty((K, n))
+    pending = np.ones(K, dtype=bool)
+    for _ in range(2 * n + 2):
+        rows = np.flatnonzero(pending)
+        if not rows.size:
+            break
+        everything = rows.size == K
+        lo, hi = at_lower[rows], at_upper[rows]
+        act = lo | hi
+        _references(variant, J, xi, rows, act, at_upper, lb, ub, closed, problems)
+        ref = closed if everything else closed[rows]
+        lbr, ubr, sl = (lb, ub, slack) if everything else (lb[rows], ub[rows], slack[rows])
+        over = (ref > ubr + sl) & ~act
+        under = (ref < lbr - sl) & ~act
+        bad = over | under
+        if act.any():
+            wrong_lo, wrong_hi = _wrong_multipliers(variant, J, xi, rows, ref, lo, hi, tol)
+            bad |= wrong_lo | wrong_hi
+            hi, lo = hi & ~wrong_hi, lo & ~wrong_lo
+        failing = bad.any(axis=1)
+        if not failing.any():
+            break
+        for i in np.flatnonzero(failing):
+            if problems[rows[i]] == SINGULAR:
+                failing[i] = False
+                continue
+            problems[rows[i]] = ("the QP's active set is not optimal (joints "
+                                 f"{np.flatnonzero(bad[i]).tolist()})")
+        pending[rows[~failing]] = False
+        for k in rows[~failing]:
+            if problems[k] != SINGULAR:
+                problems[k] = ""
+        at_upper[rows] = hi | over
+        at_lower[rows] = lo | under
+    for k in np.flatnonzero(~pending):
+        if problems[k].startswith("the QP's active set"):
+            problems[k] = ""
+    return closed, at_lower | at_upper
 
 
 def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, rows: np.ndarray,
-                at_lower: np.ndarray, at_upper: np.ndarray, lb: np.ndarray | None,
-                ub: np.ndarray | None, closed: np.ndarray, problems: list[str]) -> None:
-    """closed[rows] = the closed form with each row's active joints fixed at their bounds, one
-    batched call per active set shared by several rows."""
-    act = at_lower[rows] | at_upper[rows]
+                act: np.ndarray, at_upper: np.ndarray, lb: np.ndarray, ub: np.ndarray,
+                closed: np.ndarray, problems: list[str]) -> None:
+    """closed[rows] = the closed form with each row's active joints (``act``, one row per
+    entry of ``rows``) fixed at their bounds, one batched call per active set that several rows
+    share."""
+    if not act.any():
+        closed[rows] = _closed(variant, J, xi, problems, rows)
+        return
     if len(rows) == 1:
-        groups = [(act[0], rows)]
+        groups = [(act[0], np.zeros(1, dtype=int))]
     else:
         patterns, inverse = np.unique(act, axis=0, return_inverse=True)
         inverse = inverse.reshape(-1)
-        groups = [(p, rows[inverse == i]) for i, p in enumerate(patterns)]
-    for pattern, members in groups:
-        try:
-            if not pattern.any():
-                closed[members] = variant.closed_form_batch(J[members], xi[members])
-                continue
-            fixed = np.where(at_upper[members], ub[members], lb[members])[:, pattern]
-            for i, k in enumerate(members):
-                closed[k] = variant.closed_form_restricted(J[k], xi[k], ~pattern, fixed[i])
-        except np.linalg.LinAlgError:
-            for k in members:
+        groups = [(p, np.flatnonzero(inverse == i)) for i, p in enumerate(patterns)]
+    for pattern, local in groups:
+        members = rows[local]
+        if not pattern.any():
+            closed[members] = _closed(variant, J, xi, problems, members)
+            continue
+        fixed = np.where(at_upper[members], ub[members], lb[members])[:, pattern]
+        for i, k in enumerate(members):
+            try:
+                ref = variant.closed_form_restricted(J[k], xi[k], ~pattern, fixed[i])
+            except np.linalg.LinAlgError:
+                ref = np.full(J.shape[2], np.nan)
+            if np.isfinite(ref).all():
+                closed[k] = ref
+            else:
                 problems[k] = SINGULAR
                 closed[k] = 0.0
-        bad = ~np.isfinite(closed[members]).all(axis=1)
-        for k in members[bad]:
-            problems[k] = SINGULAR
-            closed[k] = 0.0
 
 
-def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.ndarray,
-                       at_lower: np.ndarray, at_upper: np.ndarray,
+def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, rows: np.ndarray,
+                       ref: np.ndarray, at_lower: np.ndarray, at_upper: np.ndarray,
                        tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """KKT sign check of K rows: ∇f − Aᵀλ = μ ≥ 0 at lower bounds and ≤ 0 at upper bounds."""
+    """KKT sign check of the rows: ∇f − Aᵀλ = μ ≥ 0 at lower bounds and ≤ 0 at upper bounds
+    (ref, at_lower, at_upper: one row per entry of ``rows``)."""
     active = at_lower | at_upper
-    some = active.any(axis=1)
     wrong_lo = np.zeros_like(active)
     wrong_hi = np.zeros_like(active)
-    if not some.any():
-        return wrong_lo, wrong_hi
-    idx = np.flatnonzero(some)
-    g = variant.gradient_batch(J[idx], xi[idx], ref[idx])
-    if variant.equality_constrained:
-        for i, k in enumerate(idx):
-            if J.shape[1] < J.shape[2]:  # fat J: the rows of Jθ̇ = ξ carry multipliers λ
-                free = ~active[k]
-                Jk = J[k][:, free] if free.any() else J[k]
-                gk = g[i][free] if free.any() else g[i]
-                lam = np.linalg.lstsq(Jk.T, gk, rcond=None)[0]
-                g[i] = g[i] - J[k].T @ lam
+    some = np.flatnonzero(active.any(axis=1))
+    k = rows[some]
+    g = variant.gradient_batch(J[k], xi[k], ref[some])
+    if variant.equality_constrained and J.shape[1] < J.shape[2]:
+        for i, kk in enumerate(k):  # fat J: the rows of Jθ̇ = ξ carry multipliers λ
+            free = ~active[some[i]]
+            Jk = J[kk][:, free] if free.any() else J[kk]
+            gk = g[i][free] if free.any() else g[i]
+            g[i] = g[i] - J[kk].T @ np.linalg.lstsq(Jk.T, gk, rcond=None)[0]
     slack = tol * np.maximum(1.0, np.abs(g).max(axis=1, keepdims=True))
-    wrong_lo[idx] = at_lower[idx] & (g < -slack)
-    wrong_hi[idx] = at_upper[idx] & (g > slack)
+    wrong_lo[some] = at_lower[some] & (g < -slack)
+    wrong_hi[some] = at_upper[some] & (g > slack)
     return wrong_lo, wrong_hi
 
 

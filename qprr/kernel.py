@@ -87,6 +87,7 @@ class Kernel:
         self.fallback = fallback
         self.bounded = any(c.bounded for c in constraints)
         self._fallbacks: dict[str, Backend] = {}
+        self._P, self._q = np.empty((n, n)), np.empty(n)  # the QP's buffers, kept
 
     @property
     def tol(self) -> float:
@@ -130,11 +131,10 @@ class Kernel:
         """The variant's QP with the box through the backend (or ``solver``), unchecked; the
         answer lies within the box. Raises SolverError, InfeasibleError."""
         solver = self.backend if solver is None else solver
-        qp = self.variant.qp(J, xi)
-        P = qp.P if qp.P.flags.writeable else qp.P.copy()
+        qp = self.variant.qp_into(J, xi, self._P, self._q)
         box = lb is not None and self.bounded
         try:
-            result = solver.solve_trusted(P, qp.q, qp.A, qp.b, lb if box else None,
+            result = solver.solve_trusted(qp.P, qp.q, qp.A, qp.b, lb if box else None,
                                           ub if box else None)
             if box:
                 _within(solver.name, result.x, lb, ub)
@@ -250,9 +250,10 @@ class Kernel:
 
 def _within(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
     """SolverError when x lies beyond its box by more than :data:`BOUND_SLACK`."""
+    if (x - lb).min() >= 0.0 and (ub - x).min() >= 0.0:
+        return
     over = np.maximum(lb - x, x - ub)
-    worst = float(over.max())
-    if worst > 0.0:
+    if over.max() > 0.0:
         limit = BOUND_SLACK * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
         limit[~np.isfinite(limit)] = math.inf
         if (over > limit).any():

@@ -11,6 +11,7 @@ NaN or inf) into a SolverError, in one place for every backend.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,6 +41,9 @@ class BackendResult:
 
 def checked_result(name: str, x: Any, n: int) -> np.ndarray:
     """``x`` as a finite float64 vector of length n, or SolverError saying what came back."""
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,) \
+            and math.isfinite(x.sum()):  # the common case, in four cheap tests
+        return x
     if x is None:
         raise SolverError(name, "returned no solution (None)")
     try:

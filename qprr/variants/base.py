@@ -19,15 +19,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, fields
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
 from qprr.variants.linalg import extreme_eigenvalues
 
 
-@dataclass(frozen=True)
-class QP:
+class QP(NamedTuple):
     """A quadratic program min ½xᵀPx + qᵀx s.t. Ax = b (A and b None when unconstrained)."""
 
     P: np.ndarray
@@ -73,6 +72,14 @@ class Variant:
         raise NotImplementedError(f"{type(self).__name__} must define closed_form(J, xi)")
 
     # --- defaults that hold for any variant ------------------------------------------------
+
+    def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> QP:
+        """:meth:`qp` with P and q written into the given buffers (n×n and n, owned by the
+        step kernel, which keeps them from step to step); A and b as :meth:`qp` gives them."""
+        qp = self.qp(J, xi)
+        P[...] = qp.P
+        q[...] = qp.q
+        return QP(P, q, qp.A, qp.b)
 
     def validate(self, J: np.ndarray) -> None:
         """Check that the variant applies to J (rank, weight sizes); raise a QprrError if not."""

@@ -99,7 +99,7 @@ class DampedWeighted(Variant):
         self.qp_into(J, xi, P, q)
         return QP(P=P, q=q)
 
-    def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> None:
+    def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> QP:
         """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,)."""
         JtWx = J.T if self.Wx is None else J.T.dot(self.task_weight(J.shape[0]))
         np.dot(JtWx, J, out=P)
@@ -110,6 +110,7 @@ class DampedWeighted(Variant):
             P += rho2 * self.joint_weight(J.shape[1])
         np.dot(JtWx, xi, out=q)
         np.negative(q, out=q)
+        return QP(P=P, q=q)
 
     def closed_form(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
         """W⁻¹Jᵀ(JW⁻¹Jᵀ + ρ²W_x⁻¹)⁻¹ξ (damped least squares, Lynch & Park §6.3; Wampler 1986)."""
