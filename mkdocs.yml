@@ -55,6 +55,7 @@ nav:
       - Resolved rate: guide/resolved_rate.md
       - Drift, singularities and convergence: guide/drift_and_singularities.md
       - Benchmarks and solver comparison: guide/benchmarks.md
+      - Extending qprr: guide/extending.md
   - QP backends: solvers.md
   - Errors: errors.md
   - API reference: api.md

@@ -52,9 +52,29 @@ class Constraint(ABC):
                                      "step dt; pass both to solve().")
         return self.rate_bounds(check_vector(q, self.n, "q"), check_positive(dt, "dt", "s"))
 
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The configuration box q_min ≤ θ ≤ q_max the constraint keeps (None: it keeps none);
+        the planners clip their integration stages to it and check θ_0 against it."""
+        return None
+
+    def check_configuration(self, q: np.ndarray) -> np.ndarray:
+        """q, checked against what the constraint requires of a configuration (nothing here)."""
+        return q
+
     def joint_name(self, i: int) -> str:
         """Name of joint i (its index when no names were given)."""
         return str(self.names[i]) if self.names is not None else f"joint {i}"
 
 
-__all__ = ["Constraint"]
+def configuration_box(constraints: Sequence[Constraint]
+                      ) -> tuple[np.ndarray, np.ndarray] | None:
+    """The intersection of the constraints' :meth:`~Constraint.position_limits`, or None."""
+    boxes = [b for b in (c.position_limits() for c in constraints) if b is not None]
+    if not boxes:
+        return None
+    lo = np.max([b[0] for b in boxes], axis=0)
+    hi = np.min([b[1] for b in boxes], axis=0)
+    return lo, hi
+
+
+__all__ = ["Constraint", "configuration_box"]

@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 
 from qprr.backends import Backend, trajectory_backend
+from qprr.constraints import configuration_box
 from qprr.errors import IKError, InputError, QprrError
+from qprr.kernel import as_constraints
 from qprr.lie import body_error, check_pose
 from qprr.limits import JointLimits
 from qprr.reference import RateField, assemble_trajectory, motion_reference
@@ -63,9 +65,12 @@ def ik(
     if max_iter < 1:
         raise InputError("max_iter", f"must be ≥ 1, got {max_iter}.")
     step_limits = None
-    if limits is not None:
-        step_limits = JointLimits(limits.q_min, limits.q_max, None, gain=limits.gain,
-                                  names=limits.names)
+    constraints = as_constraints(limits, robot.n)
+    box = configuration_box(constraints)
+    if box is not None:  # Newton steps keep the position limits only (not rates, not others)
+        gains = [c.gain for c in constraints if isinstance(c, JointLimits)]
+        step_limits = JointLimits(box[0], box[1], None, gain=min(gains, default=0.95),
+                                  names=robot.joint_names)
         q = step_limits.check_configuration(q)
     backend = trajectory_backend(solver)
     err = np.zeros(6)

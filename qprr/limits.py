@@ -89,6 +89,10 @@ class JointLimits(Constraint):
         """Number of joints."""
         return int(self.q_min.size)
 
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q_min, q_max)."""
+        return self.q_min, self.q_max
+
     def check_configuration(self, q: np.ndarray) -> np.ndarray:
         """q clipped by round-off into its limits; InfeasibleError when q is really outside."""
         lo, hi = self.q_min - POSITION_SLACK, self.q_max + POSITION_SLACK

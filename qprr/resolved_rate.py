@@ -20,8 +20,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from qprr.backends import Backend, trajectory_backend
+from qprr.constraints import Constraint, configuration_box
 from qprr.errors import InputError, QprrError, SolverError
-from qprr.kernel import euler
+from qprr.kernel import as_constraints, euler
 from qprr.limits import JointLimits
 from qprr.reference import RateField, Reference, assemble_trajectory, motion_reference
 from qprr.robot import Robot
@@ -44,7 +45,7 @@ def resolved_rate(
     integrator: str = "euler",
     twist: str = "log",
     frame: str = "body",
-    limits: JointLimits | None = None,
+    limits: JointLimits | Constraint | list[Constraint] | None = None,
     gain: float = 0.0,
     solver: str | Backend | None = None,
     cross_check: str = "raise",
@@ -71,7 +72,8 @@ def resolved_rate(
             ξ^b(t) = g⁻¹ġ; paths only).
         frame: ``"body"`` (J^b with g⁻¹ġ = J^b θ̇ and body twists) or ``"spatial"`` (J^s with
             ġg⁻¹ = J^s θ̇ and spatial twists).
-        limits: Optional joint limits; they hold at every sample of the result.
+        limits: Optional joint limits (or a list of constraints); they hold at every sample
+            of the result.
         gain: K ≥ 0 of the closed-loop correction ξ + K·log(g(θ)⁻¹g*(t)) (1/s). 0 reproduces
             the open-loop scheme of the notes.
         solver: QP backend name or :class:`~qprr.backends.Backend` (default daqp). A name gets
@@ -105,11 +107,11 @@ def resolved_rate(
         raise InputError("gain", f"must be finite and ≥ 0, got {gain}.")
     if dt is not None:
         dt = check_positive(dt, "dt", "s")
-    if limits is not None and limits.n != robot.n:
-        raise InputError("limits", f"has {limits.n} joints, the robot {robot.n}.")
+    constraints = as_constraints(limits, robot.n)
+    box = configuration_box(constraints)
     q0 = robot.check_q(q0, "q0")
-    if limits is not None:
-        q0 = limits.check_configuration(q0)
+    for c in constraints:
+        q0 = c.check_configuration(q0)
     ref = motion_reference(motion, dt, twist, frame)
     field = RateField(robot, ref, variant, frame, limits, gain, trajectory_backend(solver),
                        cross_check, fallback)
@@ -118,7 +120,7 @@ def resolved_rate(
         step = partial(_rk45_step, rtol=rtol, atol=atol)
     else:
         step = {"euler": _euler_step, "rk4": _rk4_step}[integrator]
-    qs, sols, error = _integrate_fixed(field, ref.t, q0, limits, step, progress)
+    qs, sols, error = _integrate_fixed(field, ref.t, q0, box, step, progress)
     if error is None and ref.node_twists is not None:
         error = _node_rates(field, ref, qs, sols)
     traj = assemble_trajectory(robot, ref, qs, sols, frame, method)
@@ -131,29 +133,32 @@ def resolved_rate(
 
 StepResult = tuple[np.ndarray, np.ndarray, float, int, float]
 
+#: The configuration box (q_min, q_max) the limits keep, or None.
+Box = tuple[np.ndarray, np.ndarray] | None
+
 
 def _euler_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
-                limits: JointLimits | None) -> StepResult:
+                box: Box) -> StepResult:
     """θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k (forward Euler, the notes' first-order scheme)."""
     s = field(t, q, h, k)
     return euler(q, h, s.qdot), s.qdot, s.deviation, s.n_active, s.solve_time
 
 
 def _rk4_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
-              limits: JointLimits | None) -> StepResult:
+              box: Box) -> StepResult:
     """Classical RK4: θ_{k+1} = θ_k + h/6 (k₁ + 2k₂ + 2k₃ + k₄) (Butcher 1.0/0.5/0.5/1.0).
 
     With limits, stage configurations are clipped into the limits, and a step whose combination
     would leave them falls back to a limit-respecting Euler step.
     """
-    clip = (lambda x: x) if limits is None else (lambda x: np.clip(x, limits.q_min, limits.q_max))
+    clip = (lambda x: x) if box is None else (lambda x: np.clip(x, box[0], box[1]))
     s1 = field(t, q, h, k)
     s2 = field(t + h / 2, clip(q + h / 2 * s1.qdot), h, k)
     s3 = field(t + h / 2, clip(q + h / 2 * s2.qdot), h, k)
     s4 = field(t + h, clip(q + h * s3.qdot), h, k)
     sols = (s1, s2, s3, s4)
     q_next = q + h / 6 * (s1.qdot + 2 * s2.qdot + 2 * s3.qdot + s4.qdot)
-    if limits is not None and ((q_next < limits.q_min).any() or (q_next > limits.q_max).any()):
+    if box is not None and ((q_next < box[0]).any() or (q_next > box[1]).any()):
         q_next = euler(q, h, s1.qdot)
     dev = max(s.deviation for s in sols)
     n_act = max(s.n_active for s in sols)
@@ -161,7 +166,7 @@ def _rk4_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
 
 
 def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
-                     limits: JointLimits | None, step: Callable[..., StepResult],
+                     box: Box, step: Callable[..., StepResult],
                      progress: Callable[[float], None] | None = None):
     """Fixed-step integration over the sample times; stops at the first failure."""
     qs = [q0]
@@ -171,7 +176,7 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
         if progress is not None and k % every == 0:
             progress(k / (len(t) - 1))
         try:
-            q_next, qdot, dev, n_act, st = step(field, k, t[k], qs[-1], t[k + 1] - t[k], limits)
+            q_next, qdot, dev, n_act, st = step(field, k, t[k], qs[-1], t[k + 1] - t[k], box)
         except QprrError as err:
             return qs, diags, err
         diags.append((qdot, dev, n_act, st))
@@ -185,7 +190,7 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
 
 
 def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
-               limits: JointLimits | None, rtol: float = 1e-8, atol: float = 1e-10) -> StepResult:
+               box: Box, rtol: float = 1e-8, atol: float = 1e-10) -> StepResult:
     """Adaptive Dormand–Prince RK45 (``solve_ivp``, the analogue of MATLAB's ode45) over one
     sample interval [t_k, t_k + h].
 
@@ -199,8 +204,8 @@ def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
     failure: list[QprrError] = []
 
     def rhs(tt: float, x: np.ndarray) -> np.ndarray:
-        if limits is not None:
-            x = np.clip(x, limits.q_min, limits.q_max)
+        if box is not None:
+            x = np.clip(x, box[0], box[1])
         try:
             s = field(tt, x, h, k)
         except QprrError as err:
@@ -220,8 +225,8 @@ def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
     if not res.success:
         raise SolverError("solve_ivp/RK45", str(res.message))
     q_next = res.y[:, -1]
-    if limits is not None:
-        q_next = np.clip(q_next, limits.q_min, limits.q_max)
+    if box is not None:
+        q_next = np.clip(q_next, box[0], box[1])
     return q_next, first[0].qdot, stats["dev"], stats["n_act"], stats["time"]
 
 

@@ -52,6 +52,7 @@ from qprr.compare.config import (
     LEVEL_EPS,
     LEVEL_TOLERANCE,
     LEVELS,
+    LIMIT_FACTORIES,
     LIMIT_MODES,
     RUNTIME_KEYS,
     SGM_SHIFT,
@@ -61,6 +62,7 @@ from qprr.compare.config import (
     WELL_POSED_CONDITION,
     CompareConfig,
     level_settings,
+    register_limits,
 )
 from qprr.compare.metrics import qp_metrics, refusals, shifted_geometric_mean, summarize
 from qprr.compare.plot import plot_runtime_vs_error
@@ -80,6 +82,7 @@ __all__ = [
     "LEVELS",
     "LEVEL_EPS",
     "LEVEL_TOLERANCE",
+    "LIMIT_FACTORIES",
     "LIMIT_MODES",
     "RUNTIME_KEYS",
     "SGM_SHIFT",
@@ -104,6 +107,7 @@ __all__ = [
     "plot_runtime_vs_error",
     "qp_metrics",
     "refusals",
+    "register_limits",
     "run_comparison",
     "shifted_geometric_mean",
     "summarize",

@@ -3,23 +3,23 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from qprr import (
     Damped,
-    DampedWeighted,
     JointLimits,
-    MoorePenrose,
     Robot,
     Variant,
-    Weighted,
     resolved_rate,
 )
-from qprr.compare.config import LIMIT_MODES, VARIANTS, CompareConfig
+from qprr.compare.config import LIMIT_FACTORIES, LIMIT_MODES, CompareConfig
 from qprr.demo import demo_path
 from qprr.errors import InputError
 from qprr.lie import inverse, log
+from qprr.variants import VARIANTS as variant_registry
+from qprr.variants import make
 
 #: Near-singular configurations of the shipped robots: (label, q).
 SINGULAR_CONFIGURATIONS: dict[str, list[tuple[str, list[float]]]] = {
@@ -40,18 +40,13 @@ def make_variant(name: str, n: int, rho: float) -> Variant:
     """The variant ``name`` for an n-joint robot: W = diag(linspace(2, 0.5, n)) when weighted.
 
     Raises:
-        InputError: ``name`` is not in :data:`~qprr.compare.VARIANTS`.
+        InputError: ``name`` is not a registered variant (:data:`qprr.variants.VARIANTS`: the
+            four of :data:`~qprr.compare.VARIANTS` and any added with
+            :func:`qprr.variants.register`).
     """
-    W = np.diag(np.linspace(2.0, 0.5, n))
-    if name == "moore_penrose":
-        return MoorePenrose()
-    if name == "damped":
-        return Damped(rho=rho)
-    if name == "weighted":
-        return Weighted(W=W)
-    if name == "damped_weighted":
-        return DampedWeighted(W=W, rho=rho)
-    raise InputError("variant", f"expected one of {VARIANTS}, got {name!r}.")
+    if name not in variant_registry:
+        raise InputError("variant", f"expected one of {sorted(variant_registry)}, got {name!r}.")
+    return make(name, n=n, rho=rho, W=np.diag(np.linspace(2.0, 0.5, n)))
 
 
 @dataclass(frozen=True)
@@ -136,14 +131,17 @@ def _wanted(config: CompareConfig, prefix: str) -> bool:
                                       for o in config.only)
 
 
-def make_limits(case: Case, mode: str, config: CompareConfig) -> JointLimits | None:
+def make_limits(case: Case, mode: str, config: CompareConfig) -> Any:
     """The joint limits of a case in a limit mode (see :class:`~qprr.compare.CompareConfig`).
 
     Raises:
-        InputError: ``mode`` is not in :data:`~qprr.compare.LIMIT_MODES`.
+        InputError: ``mode`` is neither in :data:`~qprr.compare.LIMIT_MODES` nor added with
+            :func:`~qprr.compare.register_limits`.
     """
     if mode == "none":
         return None
+    if mode in LIMIT_FACTORIES:
+        return LIMIT_FACTORIES[mode](case, config)
     names = list(case.joint_names)
     if mode == "robot":
         qd = case.qdot_max if np.any(np.isfinite(case.qdot_max)) else None

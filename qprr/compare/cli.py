@@ -27,8 +27,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="tolerance levels (default: all)")
     parser.add_argument("--solvers", nargs="+", default=None,
                         help="backends (default: every installed one)")
-    parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=None)
-    parser.add_argument("--limits", nargs="+", choices=LIMIT_MODES, default=None)
+    parser.add_argument("--variants", nargs="+", default=None,
+                        help=f"variants to compare (default: {' '.join(VARIANTS)}; any name "
+                             "registered with qprr.variants.register)")
+    parser.add_argument("--limits", nargs="+", default=None,
+                        help=f"limit modes (default: {' '.join(LIMIT_MODES)}; any added with "
+                             "qprr.compare.register_limits)")
     parser.add_argument("--robots", nargs="+", default=None)
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="SOLVER:KEY=VALUE",

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from qprr import available_models, installed_backends
 from qprr.backends import ACCURATE_SETTINGS
 from qprr.errors import InputError
+from qprr.variants import VARIANTS as variant_registry
 
 #: Tolerance levels: qpbenchmark's four, then qprr's own accurate settings.
 LEVELS: tuple[str, ...] = ("default", "low_accuracy", "mid_accuracy", "high_accuracy",
@@ -35,6 +37,18 @@ TOLERANCE_FREE = frozenset({"daqp", "quadprog", "qpoases"})
 
 VARIANTS: tuple[str, ...] = ("moore_penrose", "damped", "weighted", "damped_weighted")
 LIMIT_MODES: tuple[str, ...] = ("none", "robot", "tight_velocity", "near_position")
+
+#: Limit modes added with :func:`register_limits`: name → ``factory(case, config)`` returning
+#: the constraints of a case (a :class:`qprr.JointLimits`, a Constraint or a list of them).
+LIMIT_FACTORIES: dict[str, Callable[..., Any]] = {}
+
+
+def register_limits(name: str, factory: Callable[..., Any]) -> Callable[..., Any]:
+    """Make a limit mode known to the sweep by ``name`` (``--limits name``, ``limits=``)."""
+    if not isinstance(name, str) or not name or name in LIMIT_MODES:
+        raise InputError("name", f"a new limit mode needs a new name, got {name!r}.")
+    LIMIT_FACTORIES[name] = factory
+    return factory
 KINDS: tuple[str, ...] = ("trajectory", "random", "singular")
 
 #: Condition bound below which a problem is well posed: a backend that refuses one (a
@@ -140,7 +154,8 @@ class CompareConfig:
             InputError: An unknown variant, limit mode, level or robot; a solver that is not
                 installed here (the message lists the installed ones); ``jobs`` = 0.
         """
-        for attr, valid in (("variants", VARIANTS), ("limits", LIMIT_MODES),
+        for attr, valid in (("variants", tuple(variant_registry)),
+                            ("limits", LIMIT_MODES + tuple(LIMIT_FACTORIES)),
                             ("levels", LEVELS), ("trajectory_levels", LEVELS)):
             if getattr(self, attr) is None:
                 continue
