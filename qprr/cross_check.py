@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import sys
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -130,23 +131,21 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
 
 
 def _closed(variant: Variant, J: np.ndarray, xi: np.ndarray, problems: list[str],
-            rows: np.ndarray | None = None) -> np.ndarray:
-    """The variant's closed form of the rows (all of them by default); a singular one is
-    marked in ``problems`` and set to 0."""
-    idx = range(len(J)) if rows is None else rows
+            idx: Sequence[int] | np.ndarray | None = None) -> np.ndarray:
+    """The variant's closed form of every row of J, ξ; a singular one is marked in ``problems``
+    (at the row's index in ``idx``, its own position by default) and set to 0."""
     try:
-        if len(idx) == 1:
-            out = variant.closed_form(J[idx[0]], xi[idx[0]])[None]
+        if len(J) == 1:
+            out = variant.closed_form(J[0], xi[0])[None]
         else:
-            out = variant.closed_form_batch(J if rows is None else J[rows],
-                                            xi if rows is None else xi[rows])
+            out = variant.closed_form_batch(J, xi)
         bad = ~np.isfinite(out).all(axis=1)
     except np.linalg.LinAlgError:
-        out = np.zeros((len(idx), J.shape[2]))
-        bad = np.ones(len(idx), dtype=bool)
+        out = np.zeros((len(J), J.shape[2]))
+        bad = np.ones(len(J), dtype=bool)
     if bad.any():
         for i in np.flatnonzero(bad):
-            problems[idx[i]] = SINGULAR
+            problems[i if idx is None else idx[i]] = SINGULAR
             out[i] = 0.0
     return out
 
@@ -155,105 +154,112 @@ def _certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
                lb: np.ndarray, ub: np.ndarray, tol: float,
                problems: list[str]) -> tuple[np.ndarray, np.ndarray]:
     """References and certified active sets of K answers with boxes (the module docstring's
-    active-set rounds). Round one takes the QP's own active sets; rows without an active joint
-    whose closed form keeps within the box (the common case) are done after it."""
+    active-set rounds). Round one takes the QP's own active sets for all rows at once; only the
+    rows it does not certify go on to the next round."""
     K, n = x.shape
     # A joint counts as at a bound within a tenth of the deviation's tolerance (the KKT rounds
     # correct a joint an iterative solver left just short of its bound).
-    s = 0.1 * tol * np.abs(x).max(axis=1, keepdims=True) + ATOL
+    s = np.abs(x).max(axis=1, keepdims=True)
+    s *= 0.1 * tol
+    s += ATOL
     at_upper = x >= ub - s
-    at_lower = (x <= lb + s) & ~at_upper
+    at_lower = x <= lb + s
+    at_lower &= ~at_upper
     slack = 1e-3 * s
     closed = np.empty((K, n))
-    pending = np.ones(K, dtype=bool)
+    rows: np.ndarray | None = None  # None: every row (round one)
     for _ in range(2 * n + 2):
-        rows = np.flatnonzero(pending)
-        if not rows.size:
-            break
-        everything = rows.size == K
-        lo, hi = at_lower[rows], at_upper[rows]
+        pick = (lambda a: a) if rows is None else (lambda a: a[rows])  # noqa: B023
+        lo, hi = pick(at_lower), pick(at_upper)
         act = lo | hi
-        _references(variant, J, xi, rows, act, at_upper, lb, ub, closed, problems)
-        ref = closed if everything else closed[rows]
-        lbr, ubr, sl = (lb, ub, slack) if everything else (lb[rows], ub[rows], slack[rows])
-        over = (ref > ubr + sl) & ~act
-        under = (ref < lbr - sl) & ~act
+        ref = _references(variant, pick(J), pick(xi), act, hi, pick(lb), pick(ub),
+                          problems, rows)
+        if rows is None:
+            closed = ref
+        else:
+            closed[rows] = ref
+        sl = pick(slack)
+        free = ~act
+        over = ref > pick(ub) + sl
+        over &= free
+        under = ref < pick(lb) - sl
+        under &= free
         bad = over | under
         if act.any():
-            wrong_lo, wrong_hi = _wrong_multipliers(variant, J, xi, rows, ref, lo, hi, tol)
+            wrong_lo, wrong_hi = _wrong_multipliers(variant, pick(J), pick(xi), ref, lo, hi, tol)
             bad |= wrong_lo | wrong_hi
             hi, lo = hi & ~wrong_hi, lo & ~wrong_lo
         failing = bad.any(axis=1)
-        if not failing.any():
+        if rows is None and not failing.any():  # the common case: certified in round one
             break
+        idx = np.arange(K) if rows is None else rows
         for i in np.flatnonzero(failing):
-            if problems[rows[i]] == SINGULAR:
+            if problems[idx[i]] == SINGULAR:
                 failing[i] = False
-                continue
-            problems[rows[i]] = ("the QP's active set is not optimal (joints "
-                                 f"{np.flatnonzero(bad[i]).tolist()})")
-        pending[rows[~failing]] = False
-        for k in rows[~failing]:
+            else:
+                problems[idx[i]] = ("the QP's active set is not optimal (joints "
+                                    f"{np.flatnonzero(bad[i]).tolist()})")
+        for k in idx[~failing]:
             if problems[k] != SINGULAR:
                 problems[k] = ""
-        at_upper[rows] = hi | over
-        at_lower[rows] = lo | under
-    for k in np.flatnonzero(~pending):
-        if problems[k].startswith("the QP's active set"):
-            problems[k] = ""
+        if not failing.any():
+            break
+        at_upper[idx] = hi | over
+        at_lower[idx] = lo | under
+        rows = idx[failing]
     return closed, at_lower | at_upper
 
 
-def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, rows: np.ndarray,
-                act: np.ndarray, at_upper: np.ndarray, lb: np.ndarray, ub: np.ndarray,
-                closed: np.ndarray, problems: list[str]) -> None:
-    """closed[rows] = the closed form with each row's active joints (``act``, one row per
-    entry of ``rows``) fixed at their bounds, one batched call per active set that several rows
-    share."""
+def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, act: np.ndarray,
+                at_upper: np.ndarray, lb: np.ndarray, ub: np.ndarray, problems: list[str],
+                rows: np.ndarray | None) -> np.ndarray:
+    """The closed form of each row (J, ξ, act, … one row per row of the subset ``rows``, None
+    for all) with its active joints fixed at their bounds, one batched call per active set that
+    several rows share; a singular one is marked in ``problems`` (by the row's index)."""
+    idx = range(len(J)) if rows is None else rows
     if not act.any():
-        closed[rows] = _closed(variant, J, xi, problems, rows)
-        return
-    if len(rows) == 1:
+        return _closed(variant, J, xi, problems, idx)
+    out = np.empty((len(J), J.shape[2]))
+    if len(J) == 1:
         groups = [(act[0], np.zeros(1, dtype=int))]
     else:
         patterns, inverse = np.unique(act, axis=0, return_inverse=True)
         inverse = inverse.reshape(-1)
         groups = [(p, np.flatnonzero(inverse == i)) for i, p in enumerate(patterns)]
     for pattern, local in groups:
-        members = rows[local]
         if not pattern.any():
-            closed[members] = _closed(variant, J, xi, problems, members)
+            out[local] = _closed(variant, J[local], xi[local], problems,
+                                 [idx[i] for i in local])
             continue
-        fixed = np.where(at_upper[members], ub[members], lb[members])[:, pattern]
-        for i, k in enumerate(members):
+        fixed = np.where(at_upper[local], ub[local], lb[local])[:, pattern]
+        for i, row in enumerate(local):
             try:
-                ref = variant.closed_form_restricted(J[k], xi[k], ~pattern, fixed[i])
+                ref = variant.closed_form_restricted(J[row], xi[row], ~pattern, fixed[i])
             except np.linalg.LinAlgError:
                 ref = np.full(J.shape[2], np.nan)
             if np.isfinite(ref).all():
-                closed[k] = ref
+                out[row] = ref
             else:
-                problems[k] = SINGULAR
-                closed[k] = 0.0
+                problems[idx[row]] = SINGULAR
+                out[row] = 0.0
+    return out
 
 
-def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, rows: np.ndarray,
-                       ref: np.ndarray, at_lower: np.ndarray, at_upper: np.ndarray,
+def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.ndarray,
+                       at_lower: np.ndarray, at_upper: np.ndarray,
                        tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """KKT sign check of the rows: ∇f − Aᵀλ = μ ≥ 0 at lower bounds and ≤ 0 at upper bounds
-    (ref, at_lower, at_upper: one row per entry of ``rows``)."""
+    """KKT sign check of each row: ∇f − Aᵀλ = μ ≥ 0 at lower bounds and ≤ 0 at upper bounds."""
     active = at_lower | at_upper
     wrong_lo = np.zeros_like(active)
     wrong_hi = np.zeros_like(active)
     some = np.flatnonzero(active.any(axis=1))
-    k = rows[some]
-    g = variant.gradient_batch(J[k], xi[k], ref[some])
+    g = variant.gradient_batch(J[some], xi[some], ref[some])
     if variant.equality_constrained and J.shape[1] < J.shape[2]:
-        for i, kk in enumerate(k):  # fat J: the rows of Jθ̇ = ξ carry multipliers λ
-            free = ~active[some[i]]
-            Jk = J[kk][:, free] if free.any() else J[kk]
+        for i, k in enumerate(some):  # fat J: the rows of Jθ̇ = ξ carry multipliers λ
+            free = ~active[k]
+            Jk = J[k][:, free] if free.any() else J[k]
             gk = g[i][free] if free.any() else g[i]
-            g[i] = g[i] - J[kk].T @ np.linalg.lstsq(Jk.T, gk, rcond=None)[0]
+            g[i] = g[i] - J[k].T @ np.linalg.lstsq(Jk.T, gk, rcond=None)[0]
     slack = tol * np.maximum(1.0, np.abs(g).max(axis=1, keepdims=True))
     wrong_lo[some] = at_lower[some] & (g < -slack)
     wrong_hi[some] = at_upper[some] & (g > slack)

@@ -250,16 +250,15 @@ class Kernel:
 
 def _within(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
     """SolverError when x lies beyond its box by more than :data:`BOUND_SLACK`."""
-    if (x - lb).min() >= 0.0 and (ub - x).min() >= 0.0:
+    if (lb <= x).all() and (x <= ub).all():
         return
     over = np.maximum(lb - x, x - ub)
-    if over.max() > 0.0:
-        limit = BOUND_SLACK * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
-        limit[~np.isfinite(limit)] = math.inf
-        if (over > limit).any():
-            j = int(np.argmax(over - limit))
-            raise SolverError(name, f"returned an answer beyond its bounds (joint {j} by "
-                                    f"{over[j]:.2e})")
+    limit = BOUND_SLACK * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
+    limit[~np.isfinite(limit)] = math.inf
+    if (over > limit).any():
+        j = int(np.argmax(over - limit))
+        raise SolverError(name, f"returned an answer beyond its bounds (joint {j} by "
+                                f"{over[j]:.2e})")
 
 
 def _feasible(J: np.ndarray, xi: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> bool:

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+import time
 from ctypes import c_int
 from typing import Any
 
 import numpy as np
 
+from qprr.backends.base import BackendResult
 from qprr.backends.native import FastBackend
 from qprr.errors import SolverError
 
@@ -88,6 +91,26 @@ class DaqpBackend(FastBackend):
         if exitflag is not None and exitflag < 0:
             raise SolverError(self.name, f"update failed (exitflag {exitflag}: "
                                          f"{_DAQP_EXITFLAGS.get(exitflag, 'unknown')})")
+
+    def solve_trusted(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+        """The per-step path: a problem that fits the kept model is copied into its buffers
+        and solved in place; anything else (and any failure, retried on a fresh model) goes
+        through :meth:`FastBackend.solve_trusted`, so answers and errors are the same."""
+        if self._model is None or self._key != (q.shape[0], 0 if A is None else A.shape[0],
+                                                lb is not None):
+            return super().solve_trusted(P, q, A, b, lb, ub, initvals)
+        start = time.perf_counter()
+        try:
+            self._update(P, q, A, b, lb, ub)
+            x, _, exitflag, info = self._model.solve()
+        except Exception:
+            exitflag = None
+        if exitflag != 1 or not math.isfinite(x.dot(x)):  # NaN and inf propagate to x·x
+            return super().solve_trusted(P, q, A, b, lb, ub, initvals)
+        self.updates += 1
+        extras = self._extras(info)
+        extras["warm"], extras["retried"] = True, False
+        return BackendResult(x, "solved", time.perf_counter() - start, extras)
 
     def _solve(self, initvals):
         x, _, exitflag, info = self._model.solve()
