@@ -106,7 +106,10 @@ class DaqpBackend(FastBackend):
         except Exception:
             exitflag = None
         if exitflag != 1 or not math.isfinite(x.dot(x)):  # NaN and inf propagate to x·x
-            return super().solve_trusted(P, q, A, b, lb, ub, initvals)
+            self.reset()  # the kept state must not decide the answer: once more, fresh
+            result = super().solve_trusted(P, q, A, b, lb, ub, initvals)
+            result.extras["retried"] = True
+            return result
         self.updates += 1
         extras = self._extras(info)
         extras["warm"], extras["retried"] = True, False
