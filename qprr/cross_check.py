@@ -109,11 +109,12 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         closed, active = _certified(variant, J, xi, x, lb, ub, tol, problems)
     diff = np.abs(x - closed)
     deviation = diff.max(axis=1) if n else np.zeros(K)
-    for k in range(K):
-        if not variant.strictly_convex(J[k]):  # the minimizer is unique only in task space
-            deviation[k] = float(np.abs(J[k] @ (x[k] - closed[k])).max())
-    deviation[[p == SINGULAR for p in problems]] = np.inf
     scale = np.abs(closed).max(axis=1) if n else np.zeros(K)
+    for k in range(K):
+        if not variant.strictly_convex(J[k]):  # the minimizer is unique only in task space:
+            deviation[k] = float(np.abs(J[k] @ (x[k] - closed[k])).max())  # compare Jθ̇ there
+            scale[k] = float(np.abs(J[k] @ closed[k]).max())
+    deviation[[p == SINGULAR for p in problems]] = np.inf
     atol = ATOL if floor else 0.0  # a tolerance the caller chose is taken as it is
     tolerance = tol * scale + atol
     if floor and (deviation > tolerance).any():

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linprog
 
-from qprr.backends import FALLBACKS, Backend, BackendResult, backend
+from qprr.backends import FALLBACKS, Backend, BackendResult, backend, checked_result
 from qprr.constraints import Constraint
 from qprr.cross_check import Check, active_mask, cross_check, report
 from qprr.errors import (
@@ -134,8 +134,17 @@ class Kernel:
         qp = self.variant.qp_into(J, xi, self._P, self._q)
         box = lb is not None and self.bounded
         try:
-            result = solver.solve_trusted(qp.P, qp.q, qp.A, qp.b, lb if box else None,
-                                          ub if box else None)
+            try:
+                result = solver.solve_trusted(qp.P, qp.q, qp.A, qp.b, lb if box else None,
+                                              ub if box else None)
+            except QprrError:
+                raise
+            except Exception as err:  # a backend of the caller's may raise anything
+                raise SolverError(solver.name, f"raised {type(err).__name__}: {err}") from err
+            if not isinstance(result, BackendResult):
+                raise SolverError(solver.name, f"returned {type(result).__name__}, not a "
+                                               "BackendResult")
+            result.x = checked_result(solver.name, result.x, self.n)
             if box:
                 _within(solver.name, result.x, lb, ub)
             return result

@@ -128,6 +128,8 @@ def check_spd(W: ArrayLike | None, n: int | None, name: str) -> np.ndarray | Non
     if W is None:
         return None
     a = finite_array(W, name, bounded=True)
+    if a.size == 0:
+        raise InputError(name, f"is empty (shape {a.shape}); pass an n×n matrix or n weights.")
     if a.ndim == 1:
         a = np.diag(a)
     if a.ndim != 2 or a.shape[0] != a.shape[1] or (n is not None and a.shape[0] != n):

@@ -24,6 +24,7 @@ from qprr.variants.linalg import (
     min_norm_solve,
     singular_values,
     spd_solve,
+    triangular_solve,
 )
 
 
@@ -122,13 +123,8 @@ class DampedWeighted(Variant):
         m, n = J.shape
         if n == 0:  # every joint fixed (a free-joint subproblem of the cross-check)
             return np.zeros(0)
-        if rho == 0.0 and m > n:
-            # ρ = 0 on a tall J: the (W_x-weighted) least squares (JᵀW_xJ)⁻¹JᵀW_xξ, where
-            # JW⁻¹Jᵀ (m×m, rank ≤ n < m) is singular; with W_x = LLᵀ, min ‖Lᵀ(Jθ̇ − ξ)‖.
-            if self.Wx is None:
-                return min_norm_solve(J, xi)
-            L = np.linalg.cholesky(self.task_weight(m))
-            return min_norm_solve(L.T @ J, L.T @ xi)
+        if rho == 0.0:
+            return self._undamped(J, xi, W, W_chol)
         if W is None:
             WinvJt = J.T
         else:
@@ -143,6 +139,23 @@ class DampedWeighted(Variant):
         else:
             A += rho**2 * np.linalg.inv(self.task_weight(m))
         return WinvJt.dot(spd_solve(A, xi))
+
+    def _undamped(self, J: np.ndarray, xi: np.ndarray, W: np.ndarray | None,
+                  W_chol: np.ndarray | None) -> np.ndarray:
+        """The ρ = 0 limit through Householder QR (dgels), never the normal equations: square
+        or tall J, the (W_x-weighted) least squares min ‖L_xᵀ(Jθ̇ − ξ)‖ (W_x = L_xL_xᵀ); fat J,
+        the W-least-norm solution L⁻ᵀ J̃⁺ξ with J̃ = JL⁻ᵀ, W = LLᵀ (W_x plays no part there)."""
+        m, n = J.shape
+        if m >= n:
+            if self.Wx is None:
+                return min_norm_solve(J, xi)
+            L = np.linalg.cholesky(self.task_weight(m))
+            return min_norm_solve(L.T @ J, L.T @ xi)
+        if W is None:
+            return min_norm_solve(J, xi)
+        L = np.linalg.cholesky(W) if W_chol is None else W_chol
+        Jt = triangular_solve(L, J.T)  # J̃ᵀ = L⁻¹Jᵀ
+        return triangular_solve(L, min_norm_solve(Jt.T, xi), trans=1)
 
     def closed_form_batch(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
         """Jᵀ(JJᵀ + ρ_k²I)⁻¹ξ over a stack J (K×m×n), ξ (K×m) in one batched solve (W = I,
