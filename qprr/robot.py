@@ -1,28 +1,34 @@
 """A manipulator model on MuJoCo: forward kinematics and body/spatial Jacobians.
 
-Kinematics is MuJoCo's own (``mj_kinematics``, ``mj_comPos``, ``mj_jacSite``); nothing here is a
-hand-written DH chain. The end-effector is a site (``ee`` by default); the base frame is the
-MuJoCo world frame.
+Kinematics is MuJoCo's own (``mj_kinematics``, ``mj_comPos``, ``mj_jacSite``/``mj_jacBody``);
+nothing here is a hand-written DH chain. The end-effector is a site or a body of the model; the
+base frame is the MuJoCo world frame. The planned joints are the hinge and slide joints on the
+chain from the world to the end-effector (or a chosen list); every other joint of the model
+(fingers, objects in a scene) is held at the reference configuration ``qpos_ref`` (the
+keyframe, else ``qpos0``) in kinematics.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from qprr import model_info as mi
 from qprr.errors import InputError, ModelError
-from qprr.lie import check_vector
+from qprr.lie import check_finite, check_vector
 
 #: Folder of the shipped MJCF models (``models/`` at the repository root), or ``$QPRR_MODELS``.
 MODELS_DIR = Path(os.environ.get("QPRR_MODELS", Path(__file__).resolve().parent.parent / "models"))
 
-_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+#: Default closed-loop bandwidth ω (rad/s) of the tracking gains K_p = m ω², K_d = 2 m ω.
+DEFAULT_BANDWIDTH = 60.0
 
-_SUPPORTED = {int(mujoco.mjtJoint.mjJNT_HINGE): "hinge", int(mujoco.mjtJoint.mjJNT_SLIDE): "slide"}
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def available_models() -> list[str]:
@@ -30,113 +36,183 @@ def available_models() -> list[str]:
     return sorted(p.stem for p in MODELS_DIR.glob("*.xml"))
 
 
-def _custom_numeric(model: mujoco.MjModel, name: str, n: int) -> np.ndarray | None:
-    """Read ``<custom><numeric name=...>`` of length n, or None when the model has none."""
-    idx = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
-    if idx < 0:
-        return None
-    adr, size = model.numeric_adr[idx], model.numeric_size[idx]
-    data = np.array(model.numeric_data[adr : adr + size], dtype=np.float64)
-    if data.shape != (n,):
-        raise ModelError(f"custom numeric {name!r} has {data.size} values, expected {n}.")
-    return data
+def _index(adr: np.ndarray) -> slice | np.ndarray:
+    """A slice when the addresses are contiguous (views, no copies in the hot path)."""
+    if adr.size and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size)):
+        return slice(int(adr[0]), int(adr[0]) + int(adr.size))
+    return adr
 
 
 @dataclass(eq=False)
 class Robot:
-    """A serial manipulator loaded from MJCF, with hinge and slide joints only.
+    """A serial manipulator loaded from MJCF or URDF; hinge and slide joints are planned.
 
     Use :meth:`Robot.load` rather than the constructor.
 
     Attributes:
         name: Model name (file stem).
         model: The ``mujoco.MjModel``.
-        ee_site: Name of the end-effector site.
-        n: Number of joints.
-        joint_names: Joint names in qpos order.
+        ee: Name of the end-effector frame; ``ee_kind`` says whether it is a site or a body.
+        ee_site: Same as ``ee`` (kept for code written when the end-effector was a site).
+        ee_kind: ``"site"`` or ``"body"`` (a body's frame is its ``xpos``/``xmat``).
+        n: Number of planned joints.
+        joint_names: Planned joint names in qpos order.
+        qpos_adr, dof_adr: Their qpos and dof addresses in the model, shape (n,).
+        qpos_ref: Full MuJoCo qpos (nq,) the other joints are held at (keyframe, else qpos0).
+        ctrl_ref: Controls (nu,) of the same keyframe (zeros without one): how tracking holds
+            the actuators that are not the arm's (a gripper).
+        keyframe: Name of the keyframe behind ``qpos_ref``, or None.
+        home_source: Where ``home`` came from (keyframe, custom numeric, argument, zeros).
         q_min, q_max: Joint position limits, shape (n,) (±inf for unlimited joints).
         qdot_max: Joint velocity limits, shape (n,) (inf when the model gives none).
-        torque_max: Actuator torque limits per joint, shape (n,) (inf when unlimited).
-        kp, kd: Default PD gains for tracking, shape (n,).
-        home: A well-conditioned configuration inside the limits, shape (n,).
+        torque_max: Torque limits per joint, shape (n,) (inf when unlimited): see
+            :func:`qprr.model_info.torque_limits`.
+        kp, kd: Default PD gains for tracking, shape (n,): ``qprr_kp``/``qprr_kd`` numerics,
+            else K_p,i = m_i ω², K_d,i = 2 m_i ω with m_i = 1/(M⁻¹)_ii at ``home``.
+        inertia: Effective inertia m_i of each planned joint at ``home``, shape (n,).
+        bandwidth: ω of the default gains (rad/s); nan when the model gives its gains.
+        home: A configuration inside the limits, shape (n,) (see :meth:`load`).
     """
 
     name: str
     model: mujoco.MjModel
-    ee_site: str
+    ee_site: str | None = None
     path: Path | None = None
+    ee: str | None = None
+    joint_selection: Sequence[str] | None = None
+    home_choice: str | np.ndarray | None = None
+    qdot_choice: float | np.ndarray | None = None
     data: mujoco.MjData = field(init=False, repr=False)
     n: int = field(init=False)
     joint_names: list[str] = field(init=False)
+    ee_kind: str = field(init=False)
+    qpos_adr: np.ndarray = field(init=False, repr=False)
+    dof_adr: np.ndarray = field(init=False, repr=False)
+    qpos_ref: np.ndarray = field(init=False, repr=False)
+    ctrl_ref: np.ndarray = field(init=False, repr=False)
+    keyframe: str | None = field(init=False)
+    home_source: str = field(init=False)
     q_min: np.ndarray = field(init=False, repr=False)
     q_max: np.ndarray = field(init=False, repr=False)
     qdot_max: np.ndarray = field(init=False, repr=False)
     torque_max: np.ndarray = field(init=False, repr=False)
     kp: np.ndarray = field(init=False, repr=False)
     kd: np.ndarray = field(init=False, repr=False)
+    inertia: np.ndarray = field(init=False, repr=False)
+    bandwidth: float = field(init=False)
     home: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         m = self.model
-        bad = [
-            mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"#{j}"
-            for j in range(m.njnt)
-            if int(m.jnt_type[j]) not in _SUPPORTED
-        ]
-        if bad:
-            raise ModelError(
-                f"model {self.name!r} has joints qprr cannot handle yet (free or ball): {bad}. "
-                "Only hinge and slide joints are supported; weld the base or remove them."
-            )
         if m.njnt == 0:
             raise ModelError(f"model {self.name!r} has no joints.")
-        self._site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, self.ee_site)
-        if self._site < 0:
-            sites = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SITE, i) for i in range(m.nsite)]
-            raise ModelError(
-                f"model {self.name!r} has no site {self.ee_site!r}; its sites are {sites}. "
-                "Pass ee_site=... or add <site name='ee'/> to the end-effector body."
-            )
+        if self.ee is not None and self.ee_site is not None and self.ee != self.ee_site:
+            raise InputError("ee", f"ee={self.ee!r} and ee_site={self.ee_site!r} disagree; "
+                                   "pass only ee.")
+        try:
+            self.ee_kind, self._frame, self.ee = mi.resolve_ee(m, self.ee or self.ee_site)
+            body = self._frame if self.ee_kind == "body" else int(m.site_bodyid[self._frame])
+            ids = (mi.chain_joints(m, body) if self.joint_selection is None
+                   else mi.select_joints(m, list(self.joint_selection)))
+        except ModelError as err:
+            raise ModelError(f"model {self.name!r}: {err}") from None
+        self.ee_site = self.ee
+        self._joint_ids = np.array(ids, dtype=np.int64)
+        self.n = len(ids)
+        self.joint_names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}"
+                            for j in ids]
+        self.qpos_adr = m.jnt_qposadr[self._joint_ids].astype(np.int64)
+        self.dof_adr = m.jnt_dofadr[self._joint_ids].astype(np.int64)
+        limited = m.jnt_limited[self._joint_ids].astype(bool)
+        rng = m.jnt_range[self._joint_ids]
+        self.q_min = np.where(limited, rng[:, 0], -np.inf)
+        self.q_max = np.where(limited, rng[:, 1], np.inf)
+        self._read_home()
+        self.qdot_max = self._read_qdot_max()
+        self.torque_max = mi.torque_limits(m, ids)
+        self._read_gains()
         self.data = mujoco.MjData(m)
-        self.n = int(m.nq)
         self._bind_views()
-        self.joint_names = [
-            mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint{j}" for j in range(m.njnt)
-        ]
-        limited = m.jnt_limited.astype(bool)
-        self.q_min = np.where(limited, m.jnt_range[:, 0], -np.inf)
-        self.q_max = np.where(limited, m.jnt_range[:, 1], np.inf)
-        qd = _custom_numeric(m, "qprr_qdot_max", self.n)
-        self.qdot_max = qd if qd is not None else np.full(self.n, np.inf)
-        self.torque_max = np.full(self.n, np.inf)
-        for a in range(m.nu):
-            if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT and m.actuator_ctrllimited[a]:
-                dof = m.jnt_dofadr[m.actuator_trnid[a, 0]]
-                gear = abs(m.actuator_gear[a, 0])
-                self.torque_max[dof] = gear * np.max(np.abs(m.actuator_ctrlrange[a]))
-        kp = _custom_numeric(m, "qprr_kp", self.n)
-        kd = _custom_numeric(m, "qprr_kd", self.n)
-        self.kp = kp if kp is not None else np.full(self.n, 100.0)
-        self.kd = kd if kd is not None else 2.0 * np.sqrt(self.kp)
-        home = _custom_numeric(m, "qprr_home", self.n)
-        if home is None:
+
+    # -- what the model says ----------------------------------------------------------------
+
+    def _read_home(self) -> None:
+        """qpos_ref / ctrl_ref from the keyframe, and home: argument > keyframe > numeric >
+        zeros clipped to the limits."""
+        m, choice = self.model, self.home_choice
+        named = isinstance(choice, str)
+        key = mi.keyframe_id(m, choice if named else "home", required=named)
+        self.keyframe = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, key) if key >= 0 else None
+        self.qpos_ref = np.array(m.key_qpos[key] if key >= 0 else m.qpos0, dtype=np.float64)
+        self.ctrl_ref = np.array(m.key_ctrl[key] if key >= 0 else np.zeros(m.nu),
+                                 dtype=np.float64)
+        numeric = mi.custom_numeric(m, "qprr_home", self.n)
+        if choice is not None and not named:
+            self.home = check_vector(choice, self.n, "home").copy()
+            self.home_source = "argument"
+        elif key >= 0:
+            self.home = self.qpos_ref[self.qpos_adr].copy()
+            self.home_source = f"keyframe {self.keyframe!r}"
+        elif numeric is not None:
+            self.home = numeric
+            self.home_source = "custom numeric qprr_home"
+        else:
             lo = np.where(np.isfinite(self.q_min), self.q_min, -np.pi)
             hi = np.where(np.isfinite(self.q_max), self.q_max, np.pi)
-            home = np.clip(np.zeros(self.n), lo, hi)
-        self.home = home
+            self.home = np.clip(np.zeros(self.n), lo, hi)
+            self.home_source = "zeros clipped to the limits"
+
+    def _read_qdot_max(self) -> np.ndarray:
+        """Argument > ``qprr_qdot_max`` numeric > URDF ``<limit velocity>`` > inf."""
+        if self.qdot_choice is not None:
+            qd = np.asarray(self.qdot_choice, dtype=np.float64)
+            qd = np.full(self.n, float(qd)) if qd.ndim == 0 else check_vector(qd, self.n,
+                                                                               "qdot_max")
+            if np.any(np.isnan(qd)) or np.any(qd <= 0):
+                raise InputError("qdot_max", f"must be > 0 (inf for none), got {qd}.")
+            return qd.copy()
+        qd = mi.custom_numeric(self.model, "qprr_qdot_max", self.n)
+        if qd is not None:
+            return qd
+        out = np.full(self.n, np.inf)
+        if self.path is not None and self.path.suffix.lower() in mi.URDF_SUFFIXES:
+            urdf = mi.urdf_velocity_limits(self.path)
+            out = np.array([urdf.get(j, np.inf) for j in self.joint_names])
+        return out
+
+    def _read_gains(self) -> None:
+        m = self.model
+        qpos = self.qpos_ref.copy()
+        qpos[self.qpos_adr] = self.home
+        self.inertia = mi.effective_inertia(mi.arm_inertia(m, qpos, self.dof_adr))
+        kp = mi.custom_numeric(m, "qprr_kp", self.n)
+        kd = mi.custom_numeric(m, "qprr_kd", self.n)
+        bw = mi.custom_numeric(m, "qprr_bandwidth", 1)
+        self.bandwidth = float(bw[0]) if bw is not None else DEFAULT_BANDWIDTH
+        if kp is None:
+            self.kp = self.inertia * self.bandwidth**2
+            self.kd = 2.0 * self.inertia * self.bandwidth if kd is None else kd
+        else:
+            self.bandwidth = float("nan")
+            self.kp = kp
+            self.kd = kd if kd is not None else 2.0 * np.sqrt(kp)
+
+    # -- buffers, pickling ------------------------------------------------------------------
 
     def _bind_views(self) -> None:
         """Buffers and views into ``data`` for the kinematics kernel (rebuilt on unpickling,
-        where ``data`` is a copy)."""
+        where ``data`` is a copy); addresses are mapped here once, not per call."""
         d = self.data
-        self._jac_world = np.empty((2, 3, self.model.nv))  # mj_jacSite's (J_p, J_ω), world axes
+        d.qpos[:] = self.qpos_ref
+        self._jac_world = np.empty((2, 3, self.model.nv))  # (J_p, J_ω), world axes
         self._qpos = d.qpos
-        self._site_R = d.site_xmat[self._site].reshape(3, 3)
-        self._site_p = d.site_xpos[self._site]
+        self._qsel = _index(self.qpos_adr)
+        self._dsel = _index(self.dof_adr)
+        self._R, self._p = self.frame_views(d)
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
-        for key in ("_jac_world", "_qpos", "_site_R", "_site_p"):
+        for key in ("_jac_world", "_qpos", "_R", "_p"):
             state.pop(key, None)
         return state
 
@@ -144,33 +220,63 @@ class Robot:
         self.__dict__.update(state)
         self._bind_views()
 
+    def frame_views(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Views ``(R, p)`` of the end-effector's rotation (3×3) and position (3,) in ``data``
+        (site or body frame), valid after any kinematics call on that data."""
+        if self.ee_kind == "site":
+            return data.site_xmat[self._frame].reshape(3, 3), data.site_xpos[self._frame]
+        return data.xmat[self._frame].reshape(3, 3), data.xpos[self._frame]
+
+    def full_qpos(self, q: np.ndarray) -> np.ndarray:
+        """The model's qpos (nq,) for planned joints q: ``qpos_ref`` with q at ``qpos_adr``."""
+        out = self.qpos_ref.copy()
+        out[self.qpos_adr] = q
+        return out
+
     @classmethod
-    def load(cls, name_or_path: str | os.PathLike[str], ee_site: str = "ee") -> Robot:
-        """Load a shipped model by name (``"panda"``, ``"ur5e"``, ``"planar3r"``) or an MJCF path.
+    def load(
+        cls,
+        name_or_path: str | os.PathLike[str],
+        ee: str | None = None,
+        *,
+        joints: Sequence[str] | None = None,
+        home: str | np.ndarray | None = None,
+        qdot_max: float | np.ndarray | None = None,
+        ee_site: str | None = None,
+    ) -> Robot:
+        """Load a shipped model by name (``"panda"``, ``"ur5e"``, ``"planar3r"``), or an MJCF
+        (``.xml``) or URDF (``.urdf``) file such as a MuJoCo Menagerie arm.
 
         Args:
-            name_or_path: A name from :func:`available_models` or a path to an MJCF file.
-            ee_site: Name of the end-effector site.
+            name_or_path: A name from :func:`available_models` or a path to a model file.
+            ee: The end-effector: a site or a body (a site wins when both have the name).
+                None → the site ``ee``.
+            joints: Names of the joints to plan; None → the hinge and slide joints on the
+                chain from the world to the end-effector, in qpos order. The other joints are
+                held at ``qpos_ref`` in kinematics and simulated as they are in tracking.
+            home: None → the model's keyframe ``home`` when it has one, else the custom
+                numeric ``qprr_home``, else zeros clipped to the limits; a keyframe name; or
+                an array of n joint values.
+            qdot_max: Joint velocity limits (scalar or (n,)); None → the custom numeric
+                ``qprr_qdot_max``, else a URDF's ``<limit velocity>``, else none (inf).
+            ee_site: Former name of ``ee`` (a site), still accepted.
 
         Raises:
-            ModelError: Unknown name, unreadable file, unsupported joints or missing site.
+            ModelError: Unknown name, unreadable file, no such end-effector (the message lists
+                the sites and bodies), unknown joints or keyframe, free/ball joints on the chain.
         """
         path = Path(name_or_path)
-        if path.suffix.lower() != ".xml":
+        if path.suffix.lower() not in mi.MJCF_SUFFIXES + mi.URDF_SUFFIXES:
             shipped = MODELS_DIR / f"{name_or_path}.xml"
             if not shipped.exists():
                 raise ModelError(
                     f"unknown model {str(name_or_path)!r}; shipped models are "
-                    f"{available_models()} (or pass a path to an MJCF .xml file)."
+                    f"{available_models()} (or pass a path to an MJCF .xml or a .urdf file)."
                 )
             path = shipped
-        if not path.exists():
-            raise ModelError(f"MJCF file {str(path)!r} does not exist.")
-        try:
-            model = mujoco.MjModel.from_xml_path(str(path))
-        except ValueError as err:
-            raise ModelError(f"MuJoCo could not load {str(path)!r}: {err}") from err
-        return cls(name=path.stem, model=model, ee_site=ee_site, path=path)
+        model = mi.load_model(path)
+        return cls(name=path.stem, model=model, ee_site=ee_site, path=path, ee=ee,
+                   joint_selection=joints, home_choice=home, qdot_choice=qdot_max)
 
     # -- kinematics -------------------------------------------------------------------------
 
@@ -179,15 +285,15 @@ class Robot:
         return check_vector(q, self.n, name)
 
     def _kinematics(self, q: np.ndarray) -> None:
-        self._qpos[:] = q
+        self._qpos[self._qsel] = q
         mujoco.mj_kinematics(self.model, self.data)
 
     def last_pose(self) -> np.ndarray:
         """g(q) of the q last passed to a kinematics call (:meth:`jacobian_into`, :meth:`fk`,
         :meth:`fk_jacobian`)."""
         g = np.empty((4, 4))
-        g[:3, :3] = self._site_R
-        g[:3, 3] = self._site_p
+        g[:3, :3] = self._R
+        g[:3, 3] = self._p
         g[3] = _LAST_ROW
         return g
 
@@ -203,20 +309,43 @@ class Robot:
         m, d = self.model, self.data
         mujoco.mj_comPos(m, d)
         jac = self._jac_world
-        mujoco.mj_jacSite(m, d, jac[0], jac[1], self._site)
+        if self.ee_kind == "site":
+            mujoco.mj_jacSite(m, d, jac[0], jac[1], self._frame)
+        else:
+            mujoco.mj_jacBody(m, d, jac[0], jac[1], self._frame)
+        cols = jac[:, :, self._dsel]
         if frame == "body":
             # J^b = [Rᵀ J_p; Rᵀ J_ω] (Lynch & Park eq. 5.18, from world-frame point Jacobians).
-            np.matmul(self._site_R.T, jac, out=out.reshape(2, 3, -1))
+            np.matmul(self._R.T, cols, out=out.reshape(2, 3, -1))
         else:
             # J^s = [J_p + [p] J_ω; J_ω]: v_s = ṗ − ω × p = ṗ + p × ω (Lynch & Park eq. 5.11).
-            x, y, z = self._site_p
-            out[:3] = jac[0] + np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ jac[1]
-            out[3:] = jac[1]
+            x, y, z = self._p
+            out[:3] = cols[0] + np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ cols[1]
+            out[3:] = cols[1]
 
     def fk(self, q: np.ndarray) -> np.ndarray:
-        """Forward kinematics g(θ): the 4×4 pose of the end-effector site in the base frame."""
-        self._kinematics(self.check_q(q))
-        return self.last_pose()
+        """Forward kinematics g(θ): the 4×4 pose of the end-effector in the base frame.
+
+        Args:
+            q: One configuration (n,), or a batch (K, n).
+
+        Returns:
+            The pose (4, 4), or the poses (K, 4, 4) of a batch.
+        """
+        a = np.asarray(q, dtype=np.float64)
+        if a.ndim != 2:
+            self._kinematics(self.check_q(a))
+            return self.last_pose()
+        if a.shape[1] != self.n:
+            raise InputError("q", f"expected shape ({self.n},) or (K, {self.n}), got {a.shape}.")
+        check_finite(a, "q")
+        out = np.empty((a.shape[0], 4, 4))
+        out[:, 3] = _LAST_ROW
+        for k in range(a.shape[0]):
+            self._kinematics(a[k])
+            out[k, :3, :3] = self._R
+            out[k, :3, 3] = self._p
+        return out
 
     def fk_jacobian(self, q: np.ndarray, frame: str = "body") -> tuple[np.ndarray, np.ndarray]:
         """Pose g(θ) and Jacobian of the end-effector in one kinematics pass.
@@ -231,7 +360,7 @@ class Robot:
         """
         if frame not in ("body", "spatial"):
             raise InputError("frame", f"expected 'body' or 'spatial', got {frame!r}.")
-        jac = np.empty((6, self.model.nv))
+        jac = np.empty((6, self.n))
         self.jacobian_into(self.check_q(q), jac, frame)
         return self.last_pose(), jac
 

@@ -17,7 +17,6 @@ the one of the current state rather than of the previous step.
 
 from __future__ import annotations
 
-import copy
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
@@ -26,7 +25,15 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from qprr.errors import InputError, ModelError, QprrError
+from qprr.actuation import (
+    FEEDFORWARDS,
+    Actuator,
+    InverseDynamics,
+    SaturationError,
+    SaturationWarning,
+    check_saturation,
+)
+from qprr.errors import InputError, QprrError
 from qprr.lie import check_positive, check_vector
 from qprr.robot import Robot
 from qprr.trajectory import JointTrajectory
@@ -113,6 +120,8 @@ class TrackingLog:
         gravity_compensation: Whether c(θ, θ̇) + g(θ) was fed forward.
         wall_time: Wall-clock seconds spent in the simulation loop.
         robot_name: Name of the robot model.
+        actuation: How τ entered MuJoCo: ``"motors"`` or ``"applied"`` (``qfrc_applied``).
+        feedforward: ``"bias"`` (PD + bias compensation) or ``"inverse_dynamics"``.
     """
 
     t: np.ndarray
@@ -136,6 +145,8 @@ class TrackingLog:
     gravity_compensation: bool = True
     wall_time: float = float("nan")
     robot_name: str = ""
+    actuation: str = "motors"
+    feedforward: str = "bias"
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -273,34 +284,6 @@ def _sample(fn: Callable[[Any], np.ndarray], t: np.ndarray, n: int, name: str) -
     return out
 
 
-def _actuator_map(model: mujoco.MjModel, n: int, names: list[str]) -> tuple[np.ndarray, ...]:
-    """For each joint dof, the motor actuator driving it and its gear: τ = gear · ctrl.
-
-    A "motor" is a joint-transmission actuator with no activation dynamics, fixed gain
-    gainprm[0] and no bias (MuJoCo's ``<motor>``), so that actuator_force = gain · gear · ctrl.
-    """
-    act = np.full(n, -1, dtype=np.int64)
-    scale = np.zeros(n)
-    for a in range(model.nu):
-        is_motor = (
-            model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
-            and model.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE
-            and model.actuator_gaintype[a] == mujoco.mjtGain.mjGAIN_FIXED
-            and model.actuator_biastype[a] == mujoco.mjtBias.mjBIAS_NONE
-        )
-        if not is_motor:
-            continue
-        dof = int(model.jnt_dofadr[model.actuator_trnid[a, 0]])
-        s = float(model.actuator_gear[a, 0] * model.actuator_gainprm[a, 0])
-        if act[dof] < 0 and s != 0.0:
-            act[dof], scale[dof] = a, s
-    if np.any(act < 0):
-        bad = [names[i] for i in np.flatnonzero(act < 0)]
-        raise ModelError(f"joints {bad} have no torque (motor) actuator; track() needs one "
-                         "<motor joint=... gear=...> per joint.")
-    return act, scale
-
-
 def _poses(pos: np.ndarray, mat: np.ndarray) -> np.ndarray:
     """Stack (N,3) positions and (N,9) row-major rotations into (N,4,4) poses."""
     g = np.zeros((pos.shape[0], 4, 4))
@@ -326,6 +309,9 @@ def track(
     desired: Callable[[float], np.ndarray] | Any | None = None,
     q0: np.ndarray | None = None,
     progress: Callable[[float], Any] | None = None,
+    actuation: str = "auto",
+    feedforward: str | None = None,
+    strict: bool = False,
 ) -> TrackingLog:
     """Simulate PD tracking of a joint reference in MuJoCo and log the errors.
 
@@ -335,9 +321,13 @@ def track(
 
     with b = ``qfrc_bias − qfrc_passive`` (gravity + Coriolis/centrifugal, MuJoCo's c(θ, θ̇),
     and the model's own joint damping and springs) when ``gravity_compensation`` and b = 0
-    otherwise. τ is applied through each joint's motor
-    actuator as ctrl = τ / gear. The state starts at θ(t_0) = q0 (default θ*(t_0)),
-    θ̇(t_0) = θ̇*(t_0).
+    otherwise. With ``feedforward="inverse_dynamics"`` it is the computed torque
+    u = M(θ)(θ̈* + K̃_p e + K̃_d ė) + b, K̃ = K / ``robot.inertia`` (see :mod:`qprr.actuation`).
+    τ goes in through each joint's motor actuator as ctrl = τ / (gain · gear), or, for arms
+    without motors (position servos), through ``qfrc_applied`` on a private copy of the model
+    with the arm's actuators switched off; other actuators (a gripper) hold ``robot.ctrl_ref``.
+    The state starts at the robot's keyframe (``mj_resetDataKeyframe``; other joints at
+    ``qpos_ref``) with θ(t_0) = q0 (default θ*(t_0)), θ̇(t_0) = θ̇*(t_0).
 
     Args:
         robot: The robot; its ``model`` is simulated with a fresh ``MjData``.
@@ -353,35 +343,46 @@ def track(
         sim_dt: Simulation timestep, s; None → the model's ``opt.timestep``. Set on a copy of
             the model; ``robot.model`` is not changed.
         torque_limits: Saturation |τ_i| ≤ τ_max,i: scalar or (n,) (inf for none); None →
-            ``robot.torque_max``. MuJoCo still clamps ctrl to the actuators' ``ctrlrange``,
-            so the effective limit is the smaller of the two (logged as ``torque_limit``).
+            ``robot.torque_max``; never above ``robot.torque_max`` (logged as
+            ``torque_limit``).
         desired: Optional desired task-space motion, a callable t ↦ g*(t) (4×4) such as a qprr
             path's ``.pose`` (an object with a ``.pose`` method is accepted too).
         q0: Initial joint positions (n,); None → reference.q(t_start).
         progress: Optional callable(fraction ∈ [0, 1]) called about 100 times (for a
             progress bar).
+        actuation: ``"auto"`` (motors when every joint has one, else ``"applied"``),
+            ``"motors"`` or ``"applied"``.
+        feedforward: None or ``"bias"``: PD + b; ``"inverse_dynamics"``: computed torque,
+            using the reference's ``qddot(t)`` when it has one (a finite difference of θ̇*
+            otherwise).
+        strict: Raise :class:`~qprr.actuation.SaturationError` instead of warning when the
+            run was at a torque limit in more than half of its samples.
 
     Returns:
         The :class:`TrackingLog` of the run, one row per simulation step.
 
     Raises:
         InputError: Joint-count mismatch, malformed gains (negative, NaN, wrong length),
-            torque limits, timestep, duration, q0 or desired poses.
-        ModelError: A joint without a motor actuator.
+            torque limits, timestep, duration, q0, desired poses, actuation or feedforward.
+        ModelError: ``actuation="motors"`` and a joint without a motor actuator.
         SimulationError: The simulation went unstable; ``.partial`` holds the log so far.
+        SaturationError: ``strict`` and the run was saturated most of the time.
+
+    Warns:
+        SaturationWarning: The run was at a torque limit in more than half of its samples.
     """
     n = robot.n
     reference = _as_reference(reference, n)
     Kp = _per_joint(kp, robot.kp, n, "kp", positive=False)
     Kd = _per_joint(kd, robot.kd, n, "kd", positive=False)
     lim = _per_joint(torque_limits, robot.torque_max, n, "torque_limits", positive=True)
-    lim = np.minimum(lim, robot.torque_max)  # MuJoCo clamps to ctrlrange regardless.
+    lim = np.minimum(lim, robot.torque_max)
+    if feedforward not in FEEDFORWARDS:
+        raise InputError("feedforward", f"expected one of {FEEDFORWARDS}, got {feedforward!r}.")
 
-    model = robot.model
-    if sim_dt is not None:
-        h = check_positive(sim_dt, "sim_dt", "s")
-        model = copy.copy(model)
-        model.opt.timestep = h
+    act = Actuator(robot, actuation, None if sim_dt is None
+                   else check_positive(sim_dt, "sim_dt", "s"))
+    model = act.model
     dt = float(model.opt.timestep)
 
     t0 = float(reference.t_start)
@@ -406,14 +407,22 @@ def track(
     q_ref = _sample(reference.q, t, n, "q")
     qdot_ref = _sample(reference.qdot, t, n, "qdot")
     q_init = q_ref[0] if q0 is None else check_vector(q0, n, "q0")
-
-    act, scale = _actuator_map(model, n, robot.joint_names)
-    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, robot.ee_site)
+    inv_dyn = None
+    if feedforward == "inverse_dynamics":
+        inv_dyn = InverseDynamics(model, robot, Kp, Kd)
+        qddot_ref = (_sample(reference.qddot, t, n, "qddot") if hasattr(reference, "qddot")
+                     else np.gradient(qdot_ref, dt, axis=0))
 
     data = mujoco.MjData(model)
+    key = -1 if robot.keyframe is None else model.key(robot.keyframe).id
+    if key >= 0:
+        mujoco.mj_resetDataKeyframe(model, data, key)  # the gripper's qpos, ctrl, act
+    data.qpos[:] = robot.qpos_ref
+    data.ctrl[:] = robot.ctrl_ref
     data.time = t0
-    data.qpos[:] = q_init
-    data.qvel[:] = qdot_ref[0]
+    sel, dof = robot._qsel, robot._dsel
+    data.qpos[sel] = q_init
+    data.qvel[dof] = qdot_ref[0]
     mujoco.mj_forward(model, data)
 
     rows = steps + 1
@@ -421,39 +430,44 @@ def track(
     V = np.empty((rows, n))
     U = np.empty((rows, n))
     P = np.empty((rows, 3))
-    Rm = np.empty((rows, 9))
+    Rm = np.empty((rows, 3, 3))
     warn_stats = data.warning
     counts = [warn_stats[w].number for w in _UNSTABLE_WARNINGS]
     baseline = sum(counts)
     every = max(1, steps // 100)
-    qpos, qvel, bias, ctrl = data.qpos, data.qvel, data.qfrc_bias, data.ctrl
+    qpos, qvel, bias = data.qpos, data.qvel, data.qfrc_bias
     passive = data.qfrc_passive
-    xpos, xmat = data.site_xpos[site], data.site_xmat[site]
+    xmat, xpos = robot.frame_views(data)
     failed: int | None = None
     step1, step2 = mujoco.mj_step1, mujoco.mj_step2
 
     start = time.perf_counter()
     for k in range(rows):
-        step1(model, data)  # positions, velocities and qfrc_bias at the current state
+        step1(model, data)  # positions, velocities, M and qfrc_bias at the current state
         if k > 0 and (
             sum(warn_stats[w].number for w in _UNSTABLE_WARNINGS) != baseline
             or not (np.isfinite(qpos).all() and np.isfinite(qvel).all())
         ):
             failed = k - 1
             break
-        Q[k] = qpos
-        V[k] = qvel
+        Q[k] = qpos[sel]
+        V[k] = qvel[dof]
         P[k] = xpos
         Rm[k] = xmat
-        # PD law u = K_p(θ* − θ) + K_d(θ̇* − θ̇) [+ c + g − τ_passive] (PD + model feedforward).
-        u = Kp * (q_ref[k] - qpos) + Kd * (qdot_ref[k] - qvel)
+        e = q_ref[k] - Q[k]
+        edot = qdot_ref[k] - V[k]
+        if inv_dyn is None:
+            # PD law u = K_p e + K_d ė [+ c + g − τ_passive] (PD + model feedforward).
+            u = Kp * e + Kd * edot
+        else:  # computed torque u = M(θ)(θ̈* + K̃_p e + K̃_d ė) [+ c + g − τ_passive]
+            u = inv_dyn.torque(model, data, qddot_ref[k], qdot_ref[k], e, edot)
         if gravity_compensation:
-            u += bias - passive
+            u += bias[dof] - passive[dof]
         np.clip(u, -lim, lim, out=u)
         U[k] = u
         if k == steps:
             break
-        ctrl[act] = u / scale  # actuator_force = gain·gear·ctrl
+        act.apply(data, u)
         step2(model, data)
         if progress is not None and k % every == 0:
             progress(k / steps)
@@ -463,7 +477,7 @@ def track(
         return _make_log(
             robot, t[:count], Q[:count], V[:count], q_ref[:count], qdot_ref[:count],
             U[:count], _poses(P[:count], Rm[:count]), desired, lim, dt, Kp, Kd,
-            gravity_compensation, wall,
+            gravity_compensation, wall, act.mode, feedforward or "bias",
         )
 
     if failed is not None:
@@ -483,7 +497,9 @@ def track(
         )
     if progress is not None:
         progress(1.0)
-    return build(rows)
+    log = build(rows)
+    check_saturation(log, log.summary(), strict)
+    return log
 
 
 def _make_log(
@@ -502,10 +518,12 @@ def _make_log(
     kd: np.ndarray,
     gravity_compensation: bool,
     wall: float,
+    actuation: str = "motors",
+    feedforward: str = "bias",
 ) -> TrackingLog:
     """Assemble a TrackingLog, computing the FK-based errors in batch."""
     N = t.size
-    planned = np.array([robot.fk(qk) for qk in q_ref]).reshape(N, 4, 4)
+    planned = robot.fk(q_ref) if N else np.zeros((0, 4, 4))
     # Position error ‖p − p*‖ and rotation angle ‖log(RᵀR*)‖ (Lynch & Park eq. 3.58).
     pe_plan = np.linalg.norm(pose[:, :3, 3] - planned[:, :3, 3], axis=1)
     re_plan = rotation_angles(pose[:, :3, :3], planned[:, :3, :3])
@@ -528,8 +546,9 @@ def _make_log(
         position_error_desired=pe_des, rotation_error_desired=re_des,
         torque_limit=lim.copy(), joint_names=list(robot.joint_names), dt=dt, kp=kp.copy(),
         kd=kd.copy(), gravity_compensation=bool(gravity_compensation), wall_time=wall,
-        robot_name=robot.name,
+        robot_name=robot.name, actuation=actuation, feedforward=feedforward,
     )
 
 
-__all__ = ["SimulationError", "TrackingLog", "rotation_angles", "track"]
+__all__ = ["SaturationError", "SaturationWarning", "SimulationError", "TrackingLog",
+           "rotation_angles", "track"]

@@ -322,6 +322,8 @@ def _bad_qs(n: int) -> list[tuple[str, object]]:
 def test_bad_q_raises_input_error(name, method):
     r = robot(name)
     for label, q in _bad_qs(r.n):
+        if method == "fk" and label == "row":
+            continue  # a (1, n) array is a batch of one for fk (tested below)
         with pytest.raises(qprr.InputError) as info:
             getattr(r, method)(q)
         assert isinstance(info.value, ValueError), label

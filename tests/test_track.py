@@ -12,7 +12,14 @@ import pytest
 from qprr.errors import InputError, QprrError
 from qprr.lie import rotation_angle, rotation_exp
 from qprr.robot import Robot
-from qprr.track import SimulationError, TrackingLog, rotation_angles, track
+from qprr.track import (
+    SaturationError,
+    SaturationWarning,
+    SimulationError,
+    TrackingLog,
+    rotation_angles,
+    track,
+)
 from qprr.trajectory import JointSpline, JointTrajectory
 
 ROBOTS = ["panda", "ur5e", "planar3r"]
@@ -132,7 +139,8 @@ def test_duration_q0_progress_and_head() -> None:
 
 def test_torque_limits_saturate() -> None:
     robot = Robot.load("panda")
-    log = track(robot, smooth_reference(robot, duration=0.2), torque_limits=2.0)
+    with pytest.warns(SaturationWarning, match="torque limit"):
+        log = track(robot, smooth_reference(robot, duration=0.2), torque_limits=2.0)
     assert np.all(np.abs(log.torque) <= 2.0 + 1e-12)
     s = log.summary()
     assert s["saturation_fraction"] > 0.5
@@ -156,6 +164,8 @@ def test_torque_limits_saturate() -> None:
         ({"q0": np.zeros(2)}, "q0"),
         ({"desired": 3.0}, "desired"),
         ({"desired": lambda t: np.eye(3)}, "desired"),
+        ({"actuation": "servo"}, "actuation"),
+        ({"feedforward": "computed"}, "feedforward"),
     ],
 )
 def test_bad_arguments_raise_input_error(kwargs: dict, argument: str) -> None:
@@ -200,9 +210,14 @@ def test_unstable_simulation_raises_with_partial_log(
 def test_stable_default_gains_with_default_limits_at_coarse_step() -> None:
     # Saturated torques keep even absurd gains bounded on the real (torque-limited) model.
     robot = Robot.load("planar3r")
-    log = track(robot, smooth_reference(robot, duration=0.2), kp=1e9, sim_dt=0.01)
+    with pytest.warns(SaturationWarning):
+        log = track(robot, smooth_reference(robot, duration=0.2), kp=1e9, sim_dt=0.01)
     assert np.all(np.isfinite(log.q))
     assert log.summary()["saturation_fraction"] > 0.5
+    with pytest.raises(SaturationError) as err:
+        track(robot, smooth_reference(robot, duration=0.2), kp=1e9, sim_dt=0.01, strict=True)
+    assert isinstance(err.value, QprrError)
+    assert err.value.fraction > 0.5 and isinstance(err.value.partial, TrackingLog)
 
 
 def test_rotation_angles_match_lie() -> None:
@@ -218,11 +233,19 @@ def test_rotation_angles_match_lie() -> None:
     np.testing.assert_allclose(got, angles, atol=1e-7)
 
 
-def test_model_without_motor_is_rejected() -> None:
+def test_joint_without_motor_is_driven_through_qfrc_applied() -> None:
     spec = mujoco.MjSpec.from_file(str(Robot.load("planar3r").path))
     spec.delete(spec.actuators[2])
     robot = Robot(name="no_motor3", model=spec.compile(), ee_site="ee")
     from qprr.errors import ModelError
 
     with pytest.raises(ModelError, match="joint3"):
-        track(robot, smooth_reference(robot, duration=0.05))
+        track(robot, smooth_reference(robot, duration=0.05), actuation="motors")
+    ref = smooth_reference(robot, duration=0.3)
+    log = track(robot, ref)
+    assert log.actuation == "applied"
+    full = track(Robot.load("planar3r"), ref)
+    assert full.actuation == "motors"
+    # The same torques through qfrc_applied as through the motors: the same motion.
+    np.testing.assert_allclose(log.q, full.q, atol=1e-9)
+    assert robot.model.actuator_gainprm[0, 0] != 0.0  # the robot's own model is untouched
