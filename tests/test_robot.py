@@ -7,8 +7,10 @@ against central differences of ``fk`` through the SE(3) logarithm, computed with
 
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 import scipy.linalg
@@ -342,3 +344,146 @@ def test_bad_frame_raises_input_error(frame):
     r = robot("ur5e")
     with pytest.raises(qprr.InputError, match="frame"):
         r.jacobian(r.home, frame=frame)
+
+
+# --- MuJoCo Menagerie arms, URDF, end-effector frames, joint selection, keyframes ------------
+
+DATA = Path(__file__).resolve().parent / "data"
+MENAGERIE_UR5E = DATA / "menagerie" / "ur5e.xml"
+MENAGERIE_PANDA = DATA / "menagerie" / "panda.xml"
+URDF_ARM = DATA / "arm6.urdf"
+PANDA_ARM = [f"joint{i}" for i in range(1, 8)]
+
+
+def _plain(path: Path) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    model = mujoco.MjModel.from_xml_path(str(path))
+    return model, mujoco.MjData(model)
+
+
+def test_menagerie_panda_hand_body_is_the_end_effector():
+    r = qprr.Robot.load(MENAGERIE_PANDA, "hand")
+    assert (r.ee, r.ee_kind, r.n) == ("hand", "body", 7)
+    assert r.joint_names == PANDA_ARM  # the finger slides are not on the chain to the hand
+    model, data = _plain(MENAGERIE_PANDA)
+    key = model.key("home")
+    np.testing.assert_array_equal(r.home, key.qpos[:7])
+    assert r.home_source == "keyframe 'home'" and r.keyframe == "home"
+    np.testing.assert_array_equal(r.ctrl_ref, key.ctrl)
+    # Torque limits from forcerange, not from the position servos' ctrlrange (±2.9 rad).
+    np.testing.assert_array_equal(r.torque_max, [87.0] * 4 + [12.0] * 3)
+    # FK is MuJoCo's body frame with the fingers held at the keyframe.
+    q = r.home + 0.1
+    data.qpos[:] = key.qpos
+    data.qpos[:7] = q
+    mujoco.mj_kinematics(model, data)
+    g = r.fk(q)
+    np.testing.assert_allclose(g[:3, 3], data.xpos[model.body("hand").id], atol=1e-14)
+    np.testing.assert_allclose(g[:3, :3], data.xmat[model.body("hand").id].reshape(3, 3),
+                               atol=1e-14)
+    _check_jacobians(r, q)
+
+
+def test_menagerie_ur5e_needs_its_end_effector_named():
+    with pytest.raises(qprr.ModelError) as info:
+        qprr.Robot.load(MENAGERIE_UR5E)
+    msg = str(info.value)
+    assert "'ee'" in msg and "attachment_site" in msg and "wrist_3_link" in msg
+    r = qprr.Robot.load(MENAGERIE_UR5E, "attachment_site")
+    assert (r.ee_kind, r.n) == ("site", 6)
+    np.testing.assert_array_equal(r.torque_max, [150.0] * 3 + [28.0] * 3)
+    np.testing.assert_array_equal(r.qdot_max, np.full(6, np.inf))  # the file gives none
+    assert np.linalg.svd(r.jacobian(r.home), compute_uv=False)[-1] > 0.1  # not singular
+    _check_jacobians(r, r.home + 0.05)
+
+
+def test_joint_selection_and_addresses():
+    every = [*PANDA_ARM, "finger_joint1", "finger_joint2"]
+    r = qprr.Robot.load(MENAGERIE_PANDA, "hand", joints=every[::-1])
+    assert r.joint_names == every  # qpos order, whatever order they were given in
+    np.testing.assert_array_equal(r.qpos_adr, np.arange(9))
+    J = r.jacobian(r.home)
+    np.testing.assert_array_equal(J[:, 7:], 0.0)  # the fingers do not move the hand
+    some = qprr.Robot.load(MENAGERIE_PANDA, "hand", joints=["joint2", "joint4", "joint6"])
+    q = np.array([0.1, -1.2, 1.4])
+    full = qprr.Robot.load(MENAGERIE_PANDA, "hand")
+    q7 = full.home.copy()
+    q7[[1, 3, 5]] = q
+    np.testing.assert_allclose(some.fk(q), full.fk(q7), atol=1e-15)
+    np.testing.assert_allclose(some.jacobian(q), full.jacobian(q7)[:, [1, 3, 5]], atol=1e-15)
+    with pytest.raises(qprr.ModelError, match="finger_joint1"):
+        qprr.Robot.load(MENAGERIE_PANDA, "hand", joints=["joint1", "thumb"])
+
+
+def test_home_choices():
+    r = qprr.Robot.load(MENAGERIE_PANDA, "hand", home=np.full(7, 0.1) - [0, 0, 0, 2, 0, 0, 0])
+    assert r.home_source == "argument" and r.home[3] == pytest.approx(-1.9)
+    with pytest.raises(qprr.ModelError, match="'home'"):
+        qprr.Robot.load(MENAGERIE_PANDA, "hand", home="ready")
+    with pytest.raises(qprr.InputError):
+        qprr.Robot.load(MENAGERIE_PANDA, "hand", home=np.zeros(9))
+    assert qprr.Robot.load(URDF_ARM, "tool0").home_source == "zeros clipped to the limits"
+
+
+CLASH = """
+<body name="link1">
+  <joint name="j1" type="hinge" axis="0 0 1"/>
+  <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02"/>
+  <body name="tool" pos="0.3 0 0">
+    <geom type="sphere" size="0.02"/>
+  </body>
+  <site name="tool" pos="0.1 0 0"/>
+</body>"""
+
+
+def test_site_wins_over_body_of_the_same_name(tmp_path):
+    r = qprr.Robot.load(_write(tmp_path, "clash", CLASH), "tool")
+    assert r.ee_kind == "site"
+    np.testing.assert_allclose(r.fk(np.zeros(1))[:3, 3], [0.1, 0.0, 0.0], atol=1e-12)
+
+
+def test_urdf_arm_loads_with_its_limits():
+    r = qprr.Robot.load(URDF_ARM, "tool0")  # a fixed-joint link stays a body
+    assert (r.n, r.ee_kind, r.model.nu) == (6, "body", 0)
+    np.testing.assert_array_equal(r.torque_max, [80, 80, 40, 12, 12, 12])  # <limit effort>
+    np.testing.assert_array_equal(r.qdot_max, [2, 2, 2.5, 3, 3, 3])  # <limit velocity>
+    assert np.isinf(r.q_max[5])  # continuous joint
+    np.testing.assert_allclose(r.fk(np.zeros(6))[:3, 3], [0.54, 0.0, 0.6], atol=1e-12)  # 0.35 + 0.08 + 0.06 + 0.05
+    _check_jacobians(r, np.array([0.3, -0.4, 0.5, 0.6, -0.7, 0.8]))
+    r2 = qprr.Robot.load(URDF_ARM, "tool0", qdot_max=1.5)
+    np.testing.assert_array_equal(r2.qdot_max, np.full(6, 1.5))
+
+
+def test_default_gains_from_effective_inertia_at_home():
+    r = qprr.Robot.load(MENAGERIE_UR5E, "attachment_site")
+    model, data = _plain(MENAGERIE_UR5E)
+    data.qpos[:] = r.home
+    mujoco.mj_forward(model, data)
+    M = np.zeros((6, 6))
+    mujoco.mj_fullM(model, data, M)
+    m = 1.0 / np.diag(np.linalg.inv(M))
+    w = r.bandwidth
+    assert w == qprr.robot.DEFAULT_BANDWIDTH
+    np.testing.assert_allclose(r.inertia, m, rtol=1e-12)
+    np.testing.assert_allclose(r.kp, m * w**2, rtol=1e-12)
+    np.testing.assert_allclose(r.kd, 2 * m * w, rtol=1e-12)
+    # The property the choice rests on: every eigenvalue of M⁻¹K_p is below n ω².
+    assert np.max(np.linalg.eigvals(np.linalg.solve(M, np.diag(r.kp))).real) <= 6 * w**2
+    # The shipped models keep their tuned gains.
+    assert np.isnan(robot("panda").bandwidth)
+
+
+def test_batched_fk_and_pickling_with_a_selection():
+    r = qprr.Robot.load(MENAGERIE_PANDA, "hand")
+    qs = np.array([r.random_configuration(np.random.default_rng(k)) for k in range(5)])
+    g = r.fk(qs)
+    assert g.shape == (5, 4, 4)
+    for k in range(5):
+        np.testing.assert_array_equal(g[k], r.fk(qs[k]))
+    assert r.fk(qs[:0]).shape == (0, 4, 4)
+    with pytest.raises(qprr.InputError, match=r"\(K, 7\)"):
+        r.fk(np.zeros((3, 9)))
+    with pytest.raises(qprr.InputError):
+        r.fk(np.full((2, 7), np.nan))
+    r2 = pickle.loads(pickle.dumps(r))
+    np.testing.assert_array_equal(r2.fk(qs[1]), r.fk(qs[1]))
+    np.testing.assert_array_equal(r2.jacobian(qs[2]), r.jacobian(qs[2]))
