@@ -447,7 +447,8 @@ def test_urdf_arm_loads_with_its_limits():
     np.testing.assert_array_equal(r.torque_max, [80, 80, 40, 12, 12, 12])  # <limit effort>
     np.testing.assert_array_equal(r.qdot_max, [2, 2, 2.5, 3, 3, 3])  # <limit velocity>
     assert np.isinf(r.q_max[5])  # continuous joint
-    np.testing.assert_allclose(r.fk(np.zeros(6))[:3, 3], [0.54, 0.0, 0.6], atol=1e-12)  # 0.35 + 0.08 + 0.06 + 0.05
+    # tool0 at x = 0.35 + 0.08 + 0.06 + 0.05, z = 0.1 + 0.1 + 0.4.
+    np.testing.assert_allclose(r.fk(np.zeros(6))[:3, 3], [0.54, 0.0, 0.6], atol=1e-12)
     _check_jacobians(r, np.array([0.3, -0.4, 0.5, 0.6, -0.7, 0.8]))
     r2 = qprr.Robot.load(URDF_ARM, "tool0", qdot_max=1.5)
     np.testing.assert_array_equal(r2.qdot_max, np.full(6, 1.5))

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import copy
+import warnings
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -249,3 +251,135 @@ def test_joint_without_motor_is_driven_through_qfrc_applied() -> None:
     # The same torques through qfrc_applied as through the motors: the same motion.
     np.testing.assert_allclose(log.q, full.q, atol=1e-9)
     assert robot.model.actuator_gainprm[0, 0] != 0.0  # the robot's own model is untouched
+
+
+# --- real robots end to end: MuJoCo Menagerie arms (position servos) and a URDF arm ----------
+
+DATA = Path(__file__).resolve().parent / "data"
+FLOW_ARMS = {
+    "menagerie_ur5e": (DATA / "menagerie" / "ur5e.xml", "attachment_site"),
+    "menagerie_panda": (DATA / "menagerie" / "panda.xml", "hand"),
+    "urdf_arm6": (DATA / "arm6.urdf", "tool0"),
+}
+
+
+def line_from_home(robot: Robot, duration: float = 2.0) -> Any:
+    """A 10 cm + 20° screw line from the home pose (quintic timing)."""
+    import qprr
+
+    g0 = robot.fk(robot.home)
+    g1 = g0.copy()
+    g1[:3, 3] += [0.06, 0.0, -0.08]
+    g1[:3, :3] = g0[:3, :3] @ rotation_exp(np.radians(20.0) * np.array([0.48, -0.6, 0.64]))
+    return qprr.StraightLine(g0, g1, duration, timing="quintic", interpolation="screw")
+
+
+@pytest.fixture(scope="module", params=list(FLOW_ARMS))
+def flow(request: pytest.FixtureRequest) -> tuple[Robot, Any, Any, Any]:
+    import qprr
+
+    path, ee = FLOW_ARMS[request.param]
+    robot = Robot.load(path, ee)
+    line = line_from_home(robot)
+    limits = qprr.JointLimits.from_robot(robot)
+    traj = qprr.resolved_rate(robot, line, robot.home, qprr.Damped(rho=0.02), dt=0.01,
+                              limits=limits, gain=5.0)
+    return robot, line, limits, traj
+
+
+def test_flow_plans_the_line_within_limits(flow: tuple) -> None:
+    robot, line, _, traj = flow
+    assert traj.position_error.max() < 1e-3
+    assert traj.rotation_error.max() < np.radians(0.1)
+    g_end = robot.fk(traj.q[-1])
+    assert np.linalg.norm(g_end[:3, 3] - line.pose(line.duration)[:3, 3]) < 1e-3
+    assert np.all(traj.q >= robot.q_min) and np.all(traj.q <= robot.q_max)
+    np.testing.assert_allclose(traj.q[0], robot.home)
+
+
+def test_flow_ik_reaches_the_end_pose(flow: tuple) -> None:
+    import qprr
+
+    robot, line, limits, _ = flow
+    g1 = line.pose(line.duration)
+    q = qprr.ik(robot, g1, robot.home, limits=limits)
+    assert robot.within_limits(q)
+    np.testing.assert_allclose(robot.fk(q), g1, atol=1e-8)
+
+
+def test_flow_tracks_with_default_gains_and_feedforward(flow: tuple) -> None:
+    robot, line, _, traj = flow
+    spline = traj.spline()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SaturationWarning)
+        pd = track(robot, spline, desired=line.pose)
+        ff = track(robot, spline, desired=line.pose, feedforward="inverse_dynamics")
+    s, f = pd.summary(), ff.summary()
+    print(f"\n{robot.name}: PD {1e3 * s['rms_position_error_desired']:.3f} mm rms vs desired, "
+          f"feed-forward {1e3 * f['rms_position_error_planned']:.4f} mm rms vs planned, "
+          f"saturation {s['saturation_fraction']:.2f}/{f['saturation_fraction']:.2f}")
+    assert pd.actuation == ff.actuation == "applied"  # servos or no actuators: qfrc_applied
+    assert ff.feedforward == "inverse_dynamics"
+    assert s["rms_position_error_desired"] < 2e-3
+    assert f["rms_position_error_planned"] < 1e-4
+    assert f["rms_position_error_planned"] < 0.5 * s["rms_position_error_planned"]
+    assert s["saturation_fraction"] < 0.05 and f["saturation_fraction"] < 0.05
+    assert np.all(np.abs(pd.torque) <= robot.torque_max)
+
+
+def test_applied_actuation_disables_only_the_arm_actuators() -> None:
+    from qprr.actuation import Actuator
+
+    robot = Robot.load(DATA / "menagerie" / "panda.xml", "hand")
+    act = Actuator(robot, "auto", None)
+    assert act.mode == "applied"
+    assert act.disabled == [f"actuator{i}" for i in range(1, 8)]
+    assert act.model is not robot.model
+    np.testing.assert_array_equal(act.model.actuator_gainprm[:7], 0.0)
+    assert act.model.actuator_gainprm[7, 0] == robot.model.actuator_gainprm[7, 0] != 0.0
+    assert np.all(robot.model.actuator_gainprm[:7, 0] > 0)  # the robot's model is untouched
+
+
+def test_gripper_is_held_by_its_own_actuator() -> None:
+    robot = Robot.load(DATA / "menagerie" / "panda.xml", "hand")
+    ref = JointSpline(np.array([0.0, 0.5]), np.array([robot.home, robot.home]),
+                      np.zeros((2, 7)))
+    log = track(robot, ref)
+    assert log.summary()["max_joint_error"] < 1e-3  # holding home under gravity
+    # In the tracking model the gripper's servo still works: ctrl 0 closes the fingers from
+    # the keyframe's 0.04 m (ctrl 255, open).
+    from qprr.actuation import Actuator
+
+    act = Actuator(robot, "auto", None)
+    data = mujoco.MjData(act.model)
+    mujoco.mj_resetDataKeyframe(act.model, data, 0)
+    np.testing.assert_allclose(data.qpos[7:9], 0.04)
+    data.ctrl[7] = 0.0
+    for _ in range(250):
+        mujoco.mj_step(act.model, data)
+    assert np.all(data.qpos[7:9] < 0.01)
+
+
+class _NoAcceleration:
+    """A JointReference without qddot (the feed-forward differentiates θ̇* instead)."""
+
+    def __init__(self, spline: JointSpline) -> None:
+        self._s = spline
+        self.n, self.t_start, self.t_end = spline.n, spline.t_start, spline.t_end
+
+    def q(self, t: Any) -> np.ndarray:
+        return self._s.q(t)
+
+    def qdot(self, t: Any) -> np.ndarray:
+        return self._s.qdot(t)
+
+
+def test_inverse_dynamics_feedforward_with_motors(robot: Robot) -> None:
+    ref = smooth_reference(robot, duration=0.5)
+    pd = track(robot, ref).summary()
+    ff_log = track(robot, ref, feedforward="inverse_dynamics")
+    ff = ff_log.summary()
+    assert ff_log.actuation == "motors"
+    assert ff["rms_joint_error"] < 0.2 * pd["rms_joint_error"]
+    fd = track(robot, _NoAcceleration(ref), feedforward="inverse_dynamics").summary()
+    assert fd["rms_joint_error"] < 0.2 * pd["rms_joint_error"]
