@@ -30,9 +30,59 @@ def _variant(name: str, rho: float, weights: Sequence[float] | None) -> Any:
 VARIANTS = ("damped", "moore_penrose", "weighted", "damped_weighted")
 
 
+def _joint_list(text: str | None) -> list[str] | None:
+    return None if not text else [j.strip() for j in text.split(",") if j.strip()]
+
+
+def _describe(args: argparse.Namespace) -> int:
+    """``qprr models FILE``: the chain, end-effector, home and actuation qprr would use."""
+    import qprr
+    from qprr.actuation import motor_map
+
+    r = qprr.Robot.load(args.file, args.ee, joints=_joint_list(args.joints))
+    m = r.model
+    held = [m.joint(j).name for j in range(m.njnt) if m.joint(j).name not in r.joint_names]
+    motors = motor_map(m, r._joint_ids, r.joint_names, required=False) is not None
+    row = {
+        "name": r.name, "path": str(r.path), "ee": r.ee, "ee_kind": r.ee_kind, "joints": r.n,
+        "joint_names": r.joint_names, "held_joints": held, "home": r.home.tolist(),
+        "home_source": r.home_source, "actuation": "motors" if motors else "applied",
+        "torque_max": r.torque_max.tolist(), "qdot_max": r.qdot_max.tolist(),
+        "kp": r.kp.tolist(), "kd": r.kd.tolist(),
+        "sites": [m.site(i).name for i in range(m.nsite)],
+        "bodies": [m.body(i).name for i in range(1, m.nbody)],
+        "keyframes": [m.key(i).name for i in range(m.nkey)],
+    }
+    if args.json:
+        print(json.dumps(row, indent=2, default=float))
+        return 0
+
+    def fmt(a: list[float]) -> str:
+        return " ".join(f"{x:.4g}" for x in a)
+
+    for key, value in (
+        ("model", f"{row['name']} ({row['path']})"),
+        ("end-effector", f"{r.ee_kind} {r.ee!r}"),
+        ("planned joints", f"{r.n}: {' '.join(r.joint_names)}"),
+        ("held joints", " ".join(held) or "none"),
+        ("home", f"{fmt(row['home'])} ({r.home_source})"),
+        ("tracking actuation", row["actuation"] + ("" if motors else " (qfrc_applied)")),
+        ("torque limits", fmt(row["torque_max"])),
+        ("velocity limits", fmt(row["qdot_max"])),
+        ("default kp / kd", f"{fmt(row['kp'])} / {fmt(row['kd'])}"),
+        ("sites", " ".join(row["sites"]) or "none"),
+        ("bodies", " ".join(row["bodies"])),
+        ("keyframes", " ".join(row["keyframes"]) or "none"),
+    ):
+        print(f"{key:20s} {value}")
+    return 0
+
+
 def _cmd_models(args: argparse.Namespace) -> int:
     import qprr
 
+    if args.file:
+        return _describe(args)
     rows = []
     for name in qprr.available_models():
         r = qprr.Robot.load(name)
@@ -50,7 +100,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from qprr.demo import DemoOptions, run_demo
 
     opts = DemoOptions(
-        robot=args.robot, variant=_variant(args.variant, args.rho, args.weights),
+        robot=args.robot, ee=args.ee, joints=_joint_list(args.joints), strict=args.strict,
+        variant=_variant(args.variant, args.rho, args.weights),
         solver=args.solver, integrator=args.integrator, twist=args.twist, gain=args.gain,
         limits=not args.no_limits, dt=args.dt, duration_scale=0.25 if args.short else 1.0,
         plot=args.plot, video=args.video, progress=not args.json and not args.quiet,
@@ -76,12 +127,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="qprr", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
 
-    m = sub.add_parser("models", help="list the shipped robot models")
+    m = sub.add_parser("models", help="list the shipped robot models, or describe a model file")
+    m.add_argument("file", nargs="?", default=None,
+                   help="an MJCF/URDF file: show its chain, end-effector, home and actuation")
+    m.add_argument("--ee", default=None, help="end-effector site or body (with FILE)")
+    m.add_argument("--joints", default=None, help="comma-separated joints to plan (with FILE)")
     m.add_argument("--json", action="store_true", help="machine-readable output")
     m.set_defaults(func=_cmd_models)
 
     d = sub.add_parser("demo", help="plan a path by resolved rate and track it in MuJoCo")
-    d.add_argument("--robot", default="panda", help="shipped model name or MJCF path")
+    d.add_argument("--robot", default="panda", help="shipped model name, MJCF or URDF path")
+    d.add_argument("--ee", default=None, help="end-effector site or body (default: site 'ee')")
+    d.add_argument("--joints", default=None,
+                   help="comma-separated joints to plan (default: the chain to the end-effector)")
+    d.add_argument("--strict", action="store_true",
+                   help="fail when tracking sits at the torque limits most of the time")
     d.add_argument("--variant", default="damped", choices=VARIANTS)
     d.add_argument("--rho", type=float, default=0.02, help="damping ρ of the damped variants")
     d.add_argument("--weights", type=float, nargs="+", default=None,

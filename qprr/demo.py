@@ -28,6 +28,9 @@ class DemoOptions:
     """Settings of :func:`run_demo` (the CLI's options)."""
 
     robot: str = "panda"
+    ee: str | None = None
+    joints: list[str] | None = None
+    strict: bool = False
     variant: Variant = field(default_factory=lambda: Damped(rho=0.02))
     solver: str | None = None
     integrator: str = "rk4"
@@ -93,7 +96,7 @@ def run_demo(opts: DemoOptions | None = None) -> dict[str, Any]:
         text the CLI prints.
     """
     opts = opts or DemoOptions()
-    robot = Robot.load(opts.robot)
+    robot = Robot.load(opts.robot, opts.ee, joints=opts.joints)
     path = demo_path(robot, opts.duration_scale)
     limits = JointLimits.from_robot(robot) if opts.limits else None
 
@@ -106,7 +109,7 @@ def run_demo(opts: DemoOptions | None = None) -> dict[str, Any]:
     bar.close()
 
     bar = _Bar(opts.progress, "tracking")
-    log = track(robot, traj.spline(), desired=path.pose, progress=bar)
+    log = track(robot, traj.spline(), desired=path.pose, progress=bar, strict=opts.strict)
     bar.close()
 
     plan = traj.summary()

@@ -313,15 +313,18 @@ def render_video(
 
     model = robot.model
     data = mujoco.MjData(model)
-    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, robot.ee_site)
+    _, ee_pos = robot.frame_views(data)  # the end-effector site or body
     # End-effector positions at every frame, for the trail and the camera.
     ee = np.empty((len(frames_q), 3))
     for f, qf in enumerate(frames_q):
-        data.qpos[:] = qf
+        data.qpos[:] = robot.full_qpos(qf)  # other joints (a gripper) at robot.qpos_ref
         mujoco.mj_kinematics(model, data)
-        ee[f] = data.site_xpos[site]
+        ee[f] = ee_pos
     cam = _camera(model, camera, np.vstack([ee, trace_pts]))
 
+    shown = mujoco.MjvOption()
+    if model.ngeom and np.all(model.geom_group >= 3):  # e.g. a Menagerie arm without meshes
+        shown.geomgroup[:] = 1  # draw its collision geoms rather than nothing
     line_px = max(1.0, round(min(width, height) / 160.0))  # ≈ 3 px at 640×480
     out.parent.mkdir(parents=True, exist_ok=True)
     renderer = _renderer(model, int(width), int(height))
@@ -336,9 +339,9 @@ def render_video(
         raise
     try:
         for f, qf in enumerate(frames_q):
-            data.qpos[:] = qf
+            data.qpos[:] = robot.full_qpos(qf)
             mujoco.mj_forward(model, data)
-            renderer.update_scene(data, camera=cam)
+            renderer.update_scene(data, camera=cam, scene_option=shown)
             renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = bool(shadows)
             if len(trace_pts):
                 add_polyline(renderer.scene, trace_pts, DESIRED_RGBA, line_px)
@@ -410,7 +413,7 @@ def view(
                 if not v.is_running():
                     return
                 with v.lock():
-                    data.qpos[:] = q[k]
+                    data.qpos[:] = robot.full_qpos(q[k])
                     mujoco.mj_forward(model, data)
                 v.sync()
                 wait = (t[k] - t[0]) / rate - (time.perf_counter() - start)
