@@ -159,3 +159,65 @@ def test_options_and_no_contacts(robot):
         data.qpos[idx] = rng.uniform(spec["q_min"], spec["q_max"])
         mujoco.mj_forward(model, data)
         assert data.ncon == 0
+
+
+# --- the Menagerie test data and the CLI on model files ---------------------------------------
+
+DATA_DIR = TESTS_DIR / "data"
+MENAGERIE = {"ur5e.xml": "BSD-3-Clause", "panda.xml": "Apache-2.0"}
+
+
+@pytest.mark.parametrize("name", list(MENAGERIE))
+def test_menagerie_copies_keep_their_headers_and_have_no_meshes(name):
+    path = DATA_DIR / "menagerie" / name
+    head = path.read_text(encoding="utf-8")[:1200]
+    assert "MuJoCo Menagerie" in head and "commit" in head and MENAGERIE[name] in head
+    model = mujoco.MjModel.from_xml_path(str(path))
+    assert model.nmesh == 0 and model.nkey >= 1
+    assert model.key("home").id == 0
+
+
+def test_cli_models_file_describes_chain_and_end_effector(capsys):
+    import json
+
+    from qprr.cli import main
+
+    panda = DATA_DIR / "menagerie" / "panda.xml"
+    assert main(["models", str(panda), "--ee", "hand", "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)
+    assert row["ee"] == "hand" and row["ee_kind"] == "body" and row["joints"] == 7
+    assert row["held_joints"] == ["finger_joint1", "finger_joint2"]
+    assert row["actuation"] == "applied" and row["home_source"] == "keyframe 'home'"
+    assert main(["models", str(panda), "--ee", "hand", "--joints", "joint1,joint2"]) == 0
+    out = capsys.readouterr().out
+    assert "planned joints       2: joint1 joint2" in out
+    # Without --ee the file's lack of an 'ee' site is an error that lists the candidates.
+    assert main(["models", str(DATA_DIR / "menagerie" / "ur5e.xml")]) == 2
+    assert "attachment_site" in capsys.readouterr().err
+
+
+def test_cli_demo_on_a_menagerie_file_with_its_end_effector(tmp_path, capsys):
+    from qprr.cli import main
+
+    ur5e = DATA_DIR / "menagerie" / "ur5e.xml"
+    argv = ["demo", "--robot", str(ur5e), "--ee", "attachment_site", "--short", "--quiet",
+            "--strict", "--plot", ""]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "ur5e" in out and "joint limits held                       True" in out
+
+
+def test_demo_video_on_a_menagerie_file(tmp_path):
+    import imageio.v3 as iio
+
+    from qprr.demo import DemoOptions, run_demo
+
+    video = tmp_path / "ur5e.gif"
+    result = run_demo(DemoOptions(robot=str(DATA_DIR / "menagerie" / "ur5e.xml"),
+                                  ee="attachment_site", duration_scale=0.1, plot=None,
+                                  video=str(video)))
+    assert result["files"] == {"video": str(video)}
+    frames = iio.imread(video, index=None)
+    assert frames.shape[0] > 5
+    # The mesh-free arm is drawn (its collision capsules): frames are not a blank background.
+    assert frames[0].std() > 5.0
