@@ -383,3 +383,24 @@ def test_inverse_dynamics_feedforward_with_motors(robot: Robot) -> None:
     assert ff["rms_joint_error"] < 0.2 * pd["rms_joint_error"]
     fd = track(robot, _NoAcceleration(ref), feedforward="inverse_dynamics").summary()
     assert fd["rms_joint_error"] < 0.2 * pd["rms_joint_error"]
+
+
+def test_default_gains_stay_clear_of_the_chatter_of_diagonal_inertia_gains() -> None:
+    """K = diag(M_ii) ω² overdrives the Panda's light, coupled wrist (eigenvalues of M⁻¹K up to
+    ~13 ω²): the torques chatter between their limits. K = diag(1/(M⁻¹)_ii) ω², the default,
+    keeps them below n ω² and tracks."""
+    import qprr.model_info as mi
+
+    robot = Robot.load(DATA / "menagerie" / "panda.xml", "hand")
+    M = mi.arm_inertia(robot.model, robot.full_qpos(robot.home), robot.dof_adr)
+    w = robot.bandwidth
+    ref = JointSpline(np.array([0.0, 1.0]), np.array([robot.home, robot.home + 0.05]),
+                      np.zeros((2, 7)))
+    with pytest.warns(SaturationWarning):
+        diag = track(robot, ref, kp=np.diag(M) * w**2, kd=2 * np.diag(M) * w).summary()
+    assert diag["saturation_fraction"] > 0.9
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SaturationWarning)
+        default = track(robot, ref).summary()
+    assert default["saturation_fraction"] == 0.0
+    assert default["rms_joint_error"] < 0.2 * diag["rms_joint_error"]
