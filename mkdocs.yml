@@ -52,6 +52,7 @@ nav:
       - Joint limits: theory/limits.md
   - Guide:
       - From waypoints to MuJoCo: guide/pipeline.md
+      - Real robots (Menagerie, URDF): guide/robots.md
       - Resolved rate: guide/resolved_rate.md
       - Drift, singularities and convergence: guide/drift_and_singularities.md
       - Benchmarks and solver comparison: guide/benchmarks.md

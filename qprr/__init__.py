@@ -35,7 +35,7 @@ from qprr.robot import Robot, available_models
 from qprr.solve import Solution, solve
 from qprr.stepper import Solutions, Stepper
 from qprr.timing import time_scaling
-from qprr.track import SimulationError, TrackingLog, track
+from qprr.track import SaturationError, SaturationWarning, SimulationError, TrackingLog, track
 from qprr.trajectory import JointReference, JointSpline, JointTrajectory
 from qprr.variants import QP, Damped, DampedWeighted, MoorePenrose, Variant, Weighted
 from qprr.waypoints import Waypoints
@@ -86,6 +86,8 @@ __all__ = [
     "PiecewisePath",
     "QprrError",
     "Robot",
+    "SaturationError",
+    "SaturationWarning",
     "SimulationError",
     "SingularJacobianError",
     "Solution",
