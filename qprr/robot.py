@@ -208,11 +208,13 @@ class Robot:
         self._qpos = d.qpos
         self._qsel = _index(self.qpos_adr)
         self._dsel = _index(self.dof_adr)
+        self._all_dofs = self.dof_adr.size == self.model.nv and self._dsel == slice(0, self.n)
+        self._jac_fn = mujoco.mj_jacSite if self.ee_kind == "site" else mujoco.mj_jacBody
         self._R, self._p = self.frame_views(d)
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
-        for key in ("_jac_world", "_qpos", "_R", "_p"):
+        for key in ("_jac_world", "_qpos", "_R", "_p", "_jac_fn"):
             state.pop(key, None)
         return state
 
@@ -309,11 +311,8 @@ class Robot:
         m, d = self.model, self.data
         mujoco.mj_comPos(m, d)
         jac = self._jac_world
-        if self.ee_kind == "site":
-            mujoco.mj_jacSite(m, d, jac[0], jac[1], self._frame)
-        else:
-            mujoco.mj_jacBody(m, d, jac[0], jac[1], self._frame)
-        cols = jac[:, :, self._dsel]
+        self._jac_fn(m, d, jac[0], jac[1], self._frame)  # mj_jacSite or mj_jacBody
+        cols = jac if self._all_dofs else jac[:, :, self._dsel]
         if frame == "body":
             # J^b = [Rᵀ J_p; Rᵀ J_ω] (Lynch & Park eq. 5.18, from world-frame point Jacobians).
             np.matmul(self._R.T, cols, out=out.reshape(2, 3, -1))

@@ -488,3 +488,18 @@ def test_batched_fk_and_pickling_with_a_selection():
     r2 = pickle.loads(pickle.dumps(r))
     np.testing.assert_array_equal(r2.fk(qs[1]), r.fk(qs[1]))
     np.testing.assert_array_equal(r2.jacobian(qs[2]), r.jacobian(qs[2]))
+
+
+@pytest.mark.parametrize(("path", "ee", "kind"), [(MENAGERIE_PANDA, "hand", "body"),
+                                                  (MENAGERIE_UR5E, "attachment_site", "site")])
+def test_matches_mink_frames_and_keyframe(path, ee, kind):
+    """mink (an independent MuJoCo IK library) sees the same frame, keyframe and Jacobian."""
+    mink = pytest.importorskip("mink")
+    r = qprr.Robot.load(path, ee)
+    cfg = mink.Configuration(r.model)
+    cfg.update_from_keyframe("home")
+    np.testing.assert_array_equal(cfg.q, r.qpos_ref)
+    np.testing.assert_allclose(cfg.get_transform_frame_to_world(ee, kind).as_matrix(),
+                               r.fk(r.home), atol=1e-12)
+    J = cfg.get_frame_jacobian(ee, kind)  # body Jacobian, rows (v, ω), all nv columns
+    np.testing.assert_allclose(J[:, r.dof_adr], r.jacobian(r.home), atol=1e-12)
