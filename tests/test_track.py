@@ -404,3 +404,43 @@ def test_default_gains_stay_clear_of_the_chatter_of_diagonal_inertia_gains() -> 
         default = track(robot, ref).summary()
     assert default["saturation_fraction"] == 0.0
     assert default["rms_joint_error"] < 0.2 * diag["rms_joint_error"]
+
+
+SCENE = """
+<mujoco model="scene">
+  <compiler angle="radian"/>
+  <option timestep="0.002"/>
+  <worldbody>
+    <body name="box" pos="0.6 0.2 0.5">
+      <freejoint name="box_free"/>
+      <geom type="box" size="0.03 0.03 0.03" mass="0.2" contype="0" conaffinity="0"/>
+    </body>
+    <body name="link1" pos="0 0 0.2">
+      <joint name="j1" type="hinge" axis="0 0 1" range="-2 2"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" contype="0" conaffinity="0"/>
+      <body name="link2" pos="0.3 0 0">
+        <joint name="j2" type="hinge" axis="0 1 0" range="-2 2"/>
+        <geom type="capsule" fromto="0 0 0 0.25 0 0" size="0.025" contype="0" conaffinity="0"/>
+        <site name="tip" pos="0.25 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  <keyframe>
+    <key name="home" qpos="0.6 0.2 0.5 1 0 0 0 0.3 -0.5"/>
+  </keyframe>
+</mujoco>"""
+
+
+def test_arm_in_a_scene_with_a_free_object(tmp_path: Path) -> None:
+    path = tmp_path / "scene.xml"
+    path.write_text(SCENE)
+    robot = Robot.load(path, "tip")
+    assert robot.joint_names == ["j1", "j2"]
+    np.testing.assert_array_equal(robot.qpos_adr, [7, 8])  # after the box's 7 free-joint qpos
+    np.testing.assert_array_equal(robot.dof_adr, [6, 7])
+    np.testing.assert_array_equal(robot.home, [0.3, -0.5])
+    ref = smooth_reference(robot, duration=0.5, amp=0.1)
+    log = track(robot, ref)
+    assert log.actuation == "applied"
+    assert log.summary()["rms_position_error_planned"] < 1e-3
+    np.testing.assert_allclose(log.pose[-1], robot.fk(log.q[-1]), atol=1e-12)
