@@ -80,8 +80,8 @@ class Robot:
     path: Path | None = None
     ee: str | None = None
     joint_selection: Sequence[str] | None = None
-    home_choice: str | np.ndarray | None = None
-    qdot_choice: float | np.ndarray | None = None
+    home_choice: str | np.ndarray | None = field(default=None, repr=False)
+    qdot_choice: float | np.ndarray | None = field(default=None, repr=False)
     data: mujoco.MjData = field(init=False, repr=False)
     n: int = field(init=False)
     joint_names: list[str] = field(init=False)

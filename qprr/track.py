@@ -4,10 +4,13 @@
 
     u = K_p (θ*(t) − θ) + K_d (θ̇*(t) − θ̇) [+ c(θ, θ̇) + g(θ)],
 
-saturated at the actuator torque limits, and logs the motion and the end-effector errors
-against the planned joint trajectory (forward kinematics of θ*) and, optionally, against the
-desired task-space motion g*(t). The simulation uses a fresh ``mujoco.MjData``; the robot's
-own model and data are left untouched.
+saturated at the torque limits (or the computed torque of
+``feedforward="inverse_dynamics"``), and logs the motion and the end-effector errors against
+the planned joint trajectory (forward kinematics of θ*) and, optionally, against the desired
+task-space motion g*(t). Torques go in through the joints' motors, or through
+``qfrc_applied`` for arms with position servos or no actuators (see :mod:`qprr.actuation`).
+The simulation uses a fresh ``mujoco.MjData`` (and, when needed, a private copy of the model);
+the robot's own model and data are left untouched.
 
 Each step is split as ``mj_step1`` (positions, velocities, bias forces at the current state),
 control, ``mj_step2`` (actuation, acceleration, integration). With the Euler or implicit
@@ -105,7 +108,7 @@ class TrackingLog:
         t: Simulation times (N,), s (on the reference's clock: t_0 = reference.t_start).
         q, qdot: Actual joint positions and velocities θ(t_k), θ̇(t_k) (N, n).
         q_ref, qdot_ref: Reference θ*(t_k), θ̇*(t_k) (N, n).
-        torque: Joint torques τ_k applied by the actuators (after saturation) (N, n), N m.
+        torque: Joint torques τ_k applied (after saturation) (N, n), N m.
         pose: Actual end-effector poses from MuJoCo's site frame (N, 4, 4).
         pose_planned: g(θ*(t_k)), forward kinematics of the reference (N, 4, 4).
         pose_desired: g*(t_k) from the ``desired`` callable (N, 4, 4), or None.
