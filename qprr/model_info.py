@@ -85,7 +85,7 @@ def resolve_ee(model: mujoco.MjModel, ee: str | None) -> tuple[str, int, str]:
     hint = ("name the end-effector with ee='<site or body>'" if ee is None
             else "pass one of these as ee=")
     raise ModelError(
-        f"model has no site or body {name!r}; its sites are {sites} and its bodies {bodies}: "
+        f"no site or body {name!r}; its sites are {sites} and its bodies {bodies}: "
         f"{hint} (or add <site name='ee'/> to the end-effector body)."
     )
 
@@ -150,17 +150,29 @@ def keyframe_id(model: mujoco.MjModel, name: str, *, required: bool) -> int:
     return k
 
 
-def custom_numeric(model: mujoco.MjModel, name: str, n: int) -> np.ndarray | None:
-    """``<custom><numeric name=...>`` of length n, or None when the model has none."""
+def custom_numeric(model: mujoco.MjModel, name: str, n: int | None = None,
+                   chain: tuple[np.ndarray, int] | None = None) -> np.ndarray | None:
+    """``<custom><numeric name=...>``, or None when the model has none.
+
+    With ``n``: the values of the n planned joints. The numeric holds either n values, or one
+    per joint of the default chain (the chain to the end-effector); ``chain`` is then
+    ``(positions of the planned joints in that chain, length of the chain)``.
+
+    Raises:
+        ModelError: The numeric has neither length.
+    """
     idx = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
     if idx < 0:
         return None
     adr, size = model.numeric_adr[idx], model.numeric_size[idx]
     data = np.array(model.numeric_data[adr : adr + size], dtype=np.float64)
-    if data.shape != (n,):
-        raise ModelError(f"custom numeric {name!r} has {data.size} values, expected {n} (one "
-                         "per planned joint, in qpos order).")
-    return data
+    if n is None or data.size == n:
+        return data
+    if chain is not None and data.size == chain[1]:
+        return data[chain[0]]
+    raise ModelError(f"custom numeric {name!r} has {data.size} values, expected {n} (one per "
+                     "planned joint, in qpos order, or one per joint of the chain to the "
+                     "end-effector).")
 
 
 def is_motor(model: mujoco.MjModel, a: int) -> bool:

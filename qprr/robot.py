@@ -116,6 +116,7 @@ class Robot:
                    else mi.select_joints(m, list(self.joint_selection)))
         except ModelError as err:
             raise ModelError(f"model {self.name!r}: {err}") from None
+        self._chain = self._chain_positions(body, ids)
         self.ee_site = self.ee
         self._joint_ids = np.array(ids, dtype=np.int64)
         self.n = len(ids)
@@ -136,6 +137,20 @@ class Robot:
 
     # -- what the model says ----------------------------------------------------------------
 
+    def _chain_positions(self, body: int, ids: list[int]) -> tuple[np.ndarray, int] | None:
+        """Where the planned joints sit in the default chain, so that custom numerics written
+        for the chain also serve a selection of its joints; None when some are off it."""
+        try:
+            chain = mi.chain_joints(self.model, body)
+        except ModelError:
+            return None
+        if not set(ids) <= set(chain):
+            return None
+        return np.array([chain.index(j) for j in ids], dtype=np.int64), len(chain)
+
+    def _numeric(self, name: str) -> np.ndarray | None:
+        return mi.custom_numeric(self.model, name, self.n, self._chain)
+
     def _read_home(self) -> None:
         """qpos_ref / ctrl_ref from the keyframe, and home: argument > keyframe > numeric >
         zeros clipped to the limits."""
@@ -146,7 +161,7 @@ class Robot:
         self.qpos_ref = np.array(m.key_qpos[key] if key >= 0 else m.qpos0, dtype=np.float64)
         self.ctrl_ref = np.array(m.key_ctrl[key] if key >= 0 else np.zeros(m.nu),
                                  dtype=np.float64)
-        numeric = mi.custom_numeric(m, "qprr_home", self.n)
+        numeric = self._numeric("qprr_home")
         if choice is not None and not named:
             self.home = check_vector(choice, self.n, "home").copy()
             self.home_source = "argument"
@@ -165,13 +180,13 @@ class Robot:
     def _read_qdot_max(self) -> np.ndarray:
         """Argument > ``qprr_qdot_max`` numeric > URDF ``<limit velocity>`` > inf."""
         if self.qdot_choice is not None:
-            qd = np.asarray(self.qdot_choice, dtype=np.float64)
-            qd = np.full(self.n, float(qd)) if qd.ndim == 0 else check_vector(qd, self.n,
-                                                                               "qdot_max")
-            if np.any(np.isnan(qd)) or np.any(qd <= 0):
-                raise InputError("qdot_max", f"must be > 0 (inf for none), got {qd}.")
-            return qd.copy()
-        qd = mi.custom_numeric(self.model, "qprr_qdot_max", self.n)
+            qd = np.array(self.qdot_choice, dtype=np.float64)
+            qd = np.full(self.n, float(qd)) if qd.ndim == 0 else qd
+            if qd.shape != (self.n,) or np.any(np.isnan(qd)) or np.any(qd <= 0):
+                raise InputError("qdot_max", f"expected a scalar or {self.n} values > 0 (inf "
+                                             f"for none), got {self.qdot_choice!r}.")
+            return qd
+        qd = self._numeric("qprr_qdot_max")
         if qd is not None:
             return qd
         out = np.full(self.n, np.inf)
@@ -185,9 +200,8 @@ class Robot:
         qpos = self.qpos_ref.copy()
         qpos[self.qpos_adr] = self.home
         self.inertia = mi.effective_inertia(mi.arm_inertia(m, qpos, self.dof_adr))
-        kp = mi.custom_numeric(m, "qprr_kp", self.n)
-        kd = mi.custom_numeric(m, "qprr_kd", self.n)
-        bw = mi.custom_numeric(m, "qprr_bandwidth", 1)
+        kp, kd = self._numeric("qprr_kp"), self._numeric("qprr_kd")
+        bw = mi.custom_numeric(m, "qprr_bandwidth")
         self.bandwidth = float(bw[0]) if bw is not None else DEFAULT_BANDWIDTH
         if kp is None:
             self.kp = self.inertia * self.bandwidth**2

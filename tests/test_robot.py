@@ -503,3 +503,26 @@ def test_matches_mink_frames_and_keyframe(path, ee, kind):
                                r.fk(r.home), atol=1e-12)
     J = cfg.get_frame_jacobian(ee, kind)  # body Jacobian, rows (v, ω), all nv columns
     np.testing.assert_allclose(J[:, r.dof_adr], r.jacobian(r.home), atol=1e-12)
+
+
+def test_chain_numerics_serve_a_selection_of_the_chain():
+    full = robot("panda")
+    some = qprr.Robot.load("panda", joints=["joint1", "joint2", "joint4"])
+    for attr in ("home", "qdot_max", "kp", "kd", "torque_max", "q_min", "q_max"):
+        np.testing.assert_array_equal(getattr(some, attr), getattr(full, attr)[[0, 1, 3]],
+                                      err_msg=attr)
+    np.testing.assert_array_equal(
+        qprr.Robot.load(MENAGERIE_UR5E, "attachment_site", qdot_max=[1, 1, 1, 2, 2, np.inf])
+        .qdot_max, [1, 1, 1, 2, 2, np.inf])
+    with pytest.raises(qprr.InputError, match="qdot_max"):
+        qprr.Robot.load(MENAGERIE_UR5E, "attachment_site", qdot_max=[1.0, 2.0])
+
+
+def test_bandwidth_numeric_sets_the_default_gains():
+    spec = mujoco.MjSpec.from_file(str(MENAGERIE_UR5E))
+    spec.add_numeric(name="qprr_bandwidth", data=[20.0])
+    r = qprr.Robot(name="ur5e_soft", model=spec.compile(), ee="attachment_site")
+    ref = qprr.Robot.load(MENAGERIE_UR5E, "attachment_site")
+    assert r.bandwidth == 20.0
+    np.testing.assert_allclose(r.kp, ref.kp * (20.0 / ref.bandwidth) ** 2, rtol=1e-12)
+    np.testing.assert_allclose(r.kd, ref.kd * (20.0 / ref.bandwidth), rtol=1e-12)
