@@ -222,7 +222,7 @@ class Robot:
         self._qpos = d.qpos
         self._qsel = _index(self.qpos_adr)
         self._dsel = _index(self.dof_adr)
-        self._all_dofs = self.dof_adr.size == self.model.nv and self._dsel == slice(0, self.n)
+        self._all_dofs = isinstance(self._dsel, slice) and self._dsel == slice(0, self.model.nv)
         self._jac_fn = mujoco.mj_jacSite if self.ee_kind == "site" else mujoco.mj_jacBody
         self._R, self._p = self.frame_views(d)
 
