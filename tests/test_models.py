@@ -207,17 +207,21 @@ def test_cli_demo_on_a_menagerie_file_with_its_end_effector(tmp_path, capsys):
     assert "ur5e" in out and "joint limits held                       True" in out
 
 
-def test_demo_video_on_a_menagerie_file(tmp_path):
+@pytest.mark.parametrize(("name", "ee"), [("ur5e.xml", "attachment_site"), ("panda.xml", "hand")])
+def test_video_of_a_menagerie_arm(tmp_path, name, ee):
+    """render_video maps the planned joints into the model's qpos (the Panda's 7 into 9, the
+    fingers at the keyframe) and draws a mesh-free arm's collision geoms, not an empty scene
+    (the Panda has only its fingertip pads left)."""
     import imageio.v3 as iio
 
-    from qprr.demo import DemoOptions, run_demo
+    import qprr
+    from qprr.render import render_video
 
-    video = tmp_path / "ur5e.gif"
-    result = run_demo(DemoOptions(robot=str(DATA_DIR / "menagerie" / "ur5e.xml"),
-                                  ee="attachment_site", duration_scale=0.1, plot=None,
-                                  video=str(video)))
-    assert result["files"] == {"video": str(video)}
-    frames = iio.imread(video, index=None)
-    assert frames.shape[0] > 5
-    # The mesh-free arm is drawn (its collision capsules): frames are not a blank background.
-    assert frames[0].std() > 5.0
+    robot = qprr.Robot.load(DATA_DIR / "menagerie" / name, ee)
+    qs = robot.home + np.linspace(0.0, 0.3, 8)[:, None]
+    video = render_video(robot, qs, tmp_path / "arm.gif", times=np.linspace(0.0, 0.7, 8),
+                         fps=10, width=160, height=120, shadows=False)
+    frames = iio.imread(video, index=None).astype(float)
+    assert frames.shape[0] >= 7
+    assert frames[0].std() > (5.0 if name == "ur5e.xml" else 0.1)  # not a blank background
+    assert np.abs(frames[-1] - frames[0]).mean() > 0.01  # the arm moved
