@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import copy
 import warnings
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
@@ -35,6 +36,9 @@ import numpy as np
 from qprr import model_info as mi
 from qprr.errors import InputError, ModelError, QprrError
 from qprr.robot import Robot
+
+if TYPE_CHECKING:
+    from qprr.track import TrackingLog
 
 ACTUATIONS = ("auto", "motors", "applied")
 FEEDFORWARDS = (None, "bias", "inverse_dynamics")
@@ -60,7 +64,7 @@ class SaturationError(QprrError):
         fraction: Share of samples with some joint at its torque limit.
     """
 
-    def __init__(self, message: str, partial: object, fraction: float) -> None:
+    def __init__(self, message: str, partial: TrackingLog, fraction: float) -> None:
         self.partial = partial
         self.fraction = float(fraction)
         super().__init__(message)
@@ -168,16 +172,16 @@ class InverseDynamics:
         return tau
 
 
-def check_saturation(log: object, summary: dict, strict: bool) -> None:
+def check_saturation(log: TrackingLog, summary: dict[str, Any], strict: bool) -> None:
     """Warn (or raise :class:`SaturationError` when ``strict``) if the run sat at a torque
     limit in more than :data:`SATURATION_WARN` of its samples."""
     frac = float(summary.get("saturation_fraction", 0.0))
     if frac <= SATURATION_WARN:
         return
     ratio = np.asarray(summary.get("peak_torque_ratio", []), dtype=np.float64)
-    names = [n for n, r in zip(log.joint_names, ratio, strict=False)  # type: ignore[attr-defined]
+    names = [n for n, r in zip(log.joint_names, ratio, strict=False)
              if np.isfinite(r) and r >= 1.0 - 1e-9]
-    msg = (f"tracking of {log.robot_name!r} was at a torque limit in {100 * frac:.0f} % of "  # type: ignore[attr-defined]
+    msg = (f"tracking of {log.robot_name!r} was at a torque limit in {100 * frac:.0f} % of "
            f"the samples (joints {names}): the errors it reports are those of a saturated "
            "controller. Lower kp/kd, slow the motion down, or raise torque_limits.")
     if strict:

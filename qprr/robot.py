@@ -156,14 +156,14 @@ class Robot:
         zeros clipped to the limits."""
         m, choice = self.model, self.home_choice
         named = isinstance(choice, str)
-        key = mi.keyframe_id(m, choice if named else "home", required=named)
+        key = mi.keyframe_id(m, choice if isinstance(choice, str) else "home", required=named)
         self.keyframe = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, key) if key >= 0 else None
         self.qpos_ref = np.array(m.key_qpos[key] if key >= 0 else m.qpos0, dtype=np.float64)
         self.ctrl_ref = np.array(m.key_ctrl[key] if key >= 0 else np.zeros(m.nu),
                                  dtype=np.float64)
         numeric = self._numeric("qprr_home")
-        if choice is not None and not named:
-            self.home = check_vector(choice, self.n, "home").copy()
+        if choice is not None and not isinstance(choice, str):
+            self.home = check_vector(np.asarray(choice), self.n, "home").copy()
             self.home_source = "argument"
         elif key >= 0:
             self.home = self.qpos_ref[self.qpos_adr].copy()
@@ -186,9 +186,9 @@ class Robot:
                 raise InputError("qdot_max", f"expected a scalar or {self.n} values > 0 (inf "
                                              f"for none), got {self.qdot_choice!r}.")
             return qd
-        qd = self._numeric("qprr_qdot_max")
-        if qd is not None:
-            return qd
+        numeric = self._numeric("qprr_qdot_max")
+        if numeric is not None:
+            return numeric
         out = np.full(self.n, np.inf)
         if self.path is not None and self.path.suffix.lower() in mi.URDF_SUFFIXES:
             urdf = mi.urdf_velocity_limits(self.path)
