@@ -62,7 +62,7 @@ def test_new_constraint_bounds_the_rates_everywhere(constraint_run: dict) -> Non
     braking, robot = constraint_run["braking"], constraint_run["robot"]
     sol = constraint_run["sol"]
     q = constraint_run["q"]
-    lb, ub = braking.rate_bounds(q, 0.01)
+    _, ub = braking.rate_bounds(q, 0.01)
     assert sol.active[3] and sol.qdot[3] == pytest.approx(ub[3], abs=1e-12)
     assert ub[3] == pytest.approx(0.05 / 0.3)
     traj = constraint_run["traj"]
@@ -93,7 +93,7 @@ def test_constraints_that_leave_no_rate_are_infeasible() -> None:
             return lb, np.full(self.n, np.inf)
 
     vel = qprr.JointLimits(robot.q_min, robot.q_max, 0.5, names=robot.joint_names)
-    with pytest.raises(qprr.InfeasibleError, match="joint4|panda_joint4|joint 4") as info:
+    with pytest.raises(qprr.InfeasibleError, match=r"joint4|panda_joint4|joint 4") as info:
         qprr.solve(robot.jacobian(q), np.zeros(6), qprr.Damped(), limits=[vel, Forward()],
                    q=q, dt=0.01)
     assert len(info.value.joints) == 1
