@@ -281,6 +281,10 @@ class Robot:
             ModelError: Unknown name, unreadable file, no such end-effector (the message lists
                 the sites and bodies), unknown joints or keyframe, free/ball joints on the chain.
         """
+        if not isinstance(name_or_path, (str, os.PathLike)):
+            raise InputError("name_or_path", f"expected a model name or a file path, got "
+                                             f"{name_or_path!r}; shipped models are "
+                                             f"{available_models()}.")
         path = Path(name_or_path)
         if path.suffix.lower() not in mi.MJCF_SUFFIXES + mi.URDF_SUFFIXES:
             shipped = MODELS_DIR / f"{name_or_path}.xml"
