@@ -21,14 +21,14 @@ from scipy.integrate import solve_ivp
 
 from qprr.backends import Backend, trajectory_backend
 from qprr.constraints import Constraint, configuration_box
-from qprr.errors import InputError, QprrError, SolverError
+from qprr.errors import QprrError, SolverError
 from qprr.kernel import as_constraints, euler
 from qprr.limits import JointLimits
 from qprr.reference import RateField, Reference, assemble_trajectory, motion_reference
 from qprr.robot import Robot
 from qprr.solution import Solution
 from qprr.trajectory import JointTrajectory
-from qprr.validation import FRAMES, check_positive
+from qprr.validation import check_choice, check_frame, check_positive, check_scalar
 from qprr.variants import Variant
 
 INTEGRATORS = ("euler", "rk4", "rk45")
@@ -96,15 +96,10 @@ def resolved_rate(
             solver failure) is raised with ``err.partial`` set to the trajectory up to step k
             and ``err.step = k``.
     """
-    if integrator not in INTEGRATORS:
-        raise InputError("integrator", f"expected one of {INTEGRATORS}, got {integrator!r}.")
-    if twist not in TWISTS:
-        raise InputError("twist", f"expected one of {TWISTS}, got {twist!r}.")
-    if frame not in FRAMES:
-        raise InputError("frame", f"expected one of {FRAMES}, got {frame!r}.")
-    gain = float(gain)
-    if not np.isfinite(gain) or gain < 0.0:
-        raise InputError("gain", f"must be finite and ≥ 0, got {gain}.")
+    check_choice(integrator, INTEGRATORS, "integrator")
+    check_choice(twist, TWISTS, "twist")
+    check_frame(frame)
+    gain = check_scalar(gain, "gain", low=0.0, unit="1/s")
     if dt is not None:
         dt = check_positive(dt, "dt", "s")
     constraints = as_constraints(limits, robot.n)

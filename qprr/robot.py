@@ -21,6 +21,7 @@ import numpy as np
 from qprr import model_info as mi
 from qprr.errors import InputError, ModelError
 from qprr.lie import check_finite, check_vector
+from qprr.validation import check_frame
 
 #: Folder of the shipped MJCF models (``models/`` at the repository root), or ``$QPRR_MODELS``.
 MODELS_DIR = Path(os.environ.get("QPRR_MODELS", Path(__file__).resolve().parent.parent / "models"))
@@ -375,8 +376,7 @@ class Robot:
         Returns:
             ``(g, J)``: the 4×4 pose and the 6×n Jacobian with rows (v, ω).
         """
-        if frame not in ("body", "spatial"):
-            raise InputError("frame", f"expected 'body' or 'spatial', got {frame!r}.")
+        check_frame(frame)
         jac = np.empty((6, self.n))
         self.jacobian_into(self.check_q(q), jac, frame)
         return self.last_pose(), jac
