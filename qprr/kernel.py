@@ -85,7 +85,9 @@ class Kernel:
         self.policy = cross_check
         self.tolerance = tolerance
         self.fallback = fallback
-        self.bounded = any(c.bounded for c in constraints)
+        # Pass the box to the backend unless every constraint's bounds are infinite (a box
+        # given without constraints, lb/ub to solve(), is always passed).
+        self.bounded = not constraints or any(c.bounded for c in constraints)
         self._fallbacks: dict[str, Backend] = {}
         self._P, self._q = np.empty((n, n)), np.empty(n)  # the QP's buffers, kept
 

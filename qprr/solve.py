@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from qprr.backends import Backend, resolve
+from qprr.cross_check import cross_check
 from qprr.errors import InputError
 from qprr.kernel import Kernel, as_constraints
 from qprr.solution import Solution
@@ -115,4 +116,27 @@ def solve(
     return kernel.solve_checked(J, xi, lb, ub)
 
 
-__all__ = ["Solution", "check_jacobian", "check_tolerance", "check_variant", "solve"]
+def checked_solve(J: np.ndarray, xi: np.ndarray, variant: Variant, backend: Backend,
+                  lb: np.ndarray | None, ub: np.ndarray | None, *, limits: Any = None,
+                  cross_check: str = "raise", tolerance: float | None = None) -> Solution:
+    """The QP of ``variant`` with the box lb ≤ θ̇ ≤ ub on inputs already checked, solved and
+    cross-checked by the step kernel (:meth:`qprr.kernel.Kernel.solve_checked`; kept for older
+    code: :func:`solve` validates and does the same)."""
+    n = J.shape[1]
+    kernel = Kernel(variant, as_constraints(limits, n), backend, n, cross_check=cross_check,
+                    tolerance=tolerance)
+    return kernel.solve_checked(J, xi, lb, ub)
+
+
+def cross_check_batch(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
+                      lb: np.ndarray | None, ub: np.ndarray | None, tol: float,
+                      floor: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                   list[str], np.ndarray]:
+    """``(closed_form, deviation, tolerance, problems, active)`` of K solved QPs:
+    :func:`qprr.cross_check.cross_check` as a tuple (kept for older code)."""
+    c = cross_check(variant, J, xi, x, lb, ub, tol, floor)
+    return c.closed, c.deviation, c.tolerance, c.problems, c.active
+
+
+__all__ = ["Solution", "check_jacobian", "check_tolerance", "check_variant", "checked_solve",
+           "cross_check_batch", "solve"]
