@@ -77,7 +77,7 @@ def resolved_rate(
         gain: K ≥ 0 of the closed-loop correction ξ + K·log(g(θ)⁻¹g*(t)) (1/s). 0 reproduces
             the open-loop scheme of the notes.
         solver: QP backend name or :class:`~qprr.backends.Backend` (default daqp). A name gets
-            a fresh fast-path backend that keeps its model between steps
+            a fresh native backend that keeps its model between steps
             (:func:`qprr.backends.trajectory_backend`); pass ``qprr.get_backend(name)`` for the
             plain qpsolvers path.
         cross_check: ``"raise"``, ``"warn"`` or ``"off"`` (see :func:`qprr.solve`).

@@ -57,7 +57,7 @@ class Stepper:
         limits: Optional joint limits, the box of every QP.
         frame: ``"body"`` (J^b with g⁻¹ġ = J^b θ̇, ξ a body twist) or ``"spatial"`` (J^s with
             ġg⁻¹ = J^s θ̇, ξ a spatial twist).
-        solver: A backend name (default daqp), which gets a fresh fast-path backend that keeps
+        solver: A backend name (default daqp), which gets a fresh native backend that keeps
             its native model between steps (:func:`qprr.backends.trajectory_backend`), or a
             :class:`~qprr.backends.Backend` used as is.
         cross_check: ``"raise"`` (default), ``"warn"`` or ``"off"``, as in :func:`qprr.solve`.
@@ -183,7 +183,7 @@ class Stepper:
             dt: float | None = None) -> tuple[np.ndarray, Solutions]:
         """K Euler steps θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k from q0 for the twists ξ_0 … ξ_{K−1},
         with the cross-checks against the closed form done together, :data:`CHECK_CHUNK` steps
-        at a time (:func:`qprr.solve.cross_check_batch`; the rows without an active bound share
+        at a time (:func:`qprr.cross_check.cross_check`; the rows without an active bound share
         one batched closed form). Every step is checked; a step that fails its check ends the
         run there, as if it had failed at once.
 

@@ -105,7 +105,7 @@ class _PolishIfConstrained(Backend):
     OSQP prints "Polishing not needed" from C, verbose off or not, when it is asked to polish
     and finds no active constraint. Without any constraint there is nothing to polish and the
     answer is the ADMM point either way, so polishing is switched off there (as
-    :class:`qprr.fastpath.OsqpBackend` does) and nothing is printed. A box that turns out
+    :class:`qprr.backends.OsqpBackend` does) and nothing is printed. A box that turns out
     inactive still prints: that cannot be known before the solve.
     """
 
