@@ -37,7 +37,7 @@ from qprr.errors import (
     SolverError,
 )
 from qprr.solution import Solution, Solutions
-from qprr.variants import Variant
+from qprr.variants import QP, Variant
 
 #: Slack of the explicit bound check after a solve, relative to max(1, |bound|).
 BOUND_SLACK = 1e-9
@@ -129,11 +129,16 @@ class Kernel:
     # --- 2. the QP through the backend -----------------------------------------------------
 
     def solve(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
-              ub: np.ndarray | None, solver: Backend | None = None) -> BackendResult:
+              ub: np.ndarray | None, solver: Backend | None = None,
+              equilibrate: bool = False) -> BackendResult:
         """The variant's QP with the box through the backend (or ``solver``), unchecked; the
-        answer lies within the box. Raises SolverError, InfeasibleError."""
+        answer lies within the box. ``equilibrate`` scales the objective by 1/max|P| and each
+        equality row by 1/max|A_i| first (the same minimizer, for backends whose absolute
+        tolerances misjudge a badly scaled problem). Raises SolverError, InfeasibleError."""
         solver = self.backend if solver is None else solver
         qp = self.variant.qp_into(J, xi, self._P, self._q)
+        if equilibrate:
+            qp = _equilibrated(qp)
         box = lb is not None and self.bounded
         try:
             try:
@@ -217,7 +222,7 @@ class Kernel:
             if solver is None:
                 continue
             try:
-                result = self.solve(J, xi, lb, ub, solver)
+                result = self.solve(J, xi, lb, ub, solver, equilibrate=True)
             except SolverError:
                 continue
             sol, chk = self._one(J, xi, result, lb, ub, name, reason)
@@ -257,6 +262,18 @@ class Kernel:
             [names[i] for i in focus],
             np.stack([lb[focus], ub[focus]], axis=1),
         )
+
+
+def _equilibrated(qp: QP) -> QP:
+    """The same QP scaled: ½xᵀ(P/α)x + (q/α)ᵀx, α = max|P|, and (A_i/β_i)x = b_i/β_i,
+    β_i = max_j |A_ij| (neither changes the minimizer or the feasible set)."""
+    alpha = float(np.abs(qp.P).max())
+    P, q = (qp.P / alpha, qp.q / alpha) if alpha > 0.0 else (qp.P.copy(), qp.q.copy())
+    if qp.A is None:
+        return QP(P, q)
+    beta = np.abs(qp.A).max(axis=1)
+    beta[beta == 0.0] = 1.0
+    return QP(P, q, qp.A / beta[:, None], qp.b / beta)
 
 
 def _within(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
