@@ -140,3 +140,24 @@ class IKError(QprrError):
             f"{v:.3e} m, {w:.3e} rad.{extra} Try another seed q0, more max_iter, or check that "
             "the target is reachable."
         )
+
+
+class QprrWarning(UserWarning):
+    """A result qprr computed but doubts: e.g. a given q0 whose pose is off g*(t₀)."""
+
+
+class MissingDependencyError(QprrError, ImportError):
+    """An optional feature needs a package that is not installed (one of qprr's extras).
+
+    Attributes:
+        module: The missing import name.
+        extra: The qprr extra that installs it.
+    """
+
+    def __init__(self, module: str, extra: str, feature: str) -> None:
+        self.module = module
+        self.extra = extra
+        super().__init__(
+            f"{feature} needs {module!r}, which is not installed; "
+            f"pip install 'qprr[{extra}]'"
+        )

@@ -16,9 +16,12 @@ import numpy as np
 
 from qprr.errors import InputError, ModelError
 from qprr.lie import check_vector
+from qprr.resources import models_dir as _models_dir
 
-#: Folder of the shipped MJCF models (``models/`` at the repository root), or ``$QPRR_MODELS``.
-MODELS_DIR = Path(os.environ.get("QPRR_MODELS", Path(__file__).resolve().parent.parent / "models"))
+#: Folder of the shipped MJCF models: ``$QPRR_MODELS``, else the installed package
+#: ``qprr.models`` (the repository's top-level ``models/``, mapped into wheels, sdists and
+#: editable installs by ``pyproject.toml``), else ``models/`` next to a source checkout.
+MODELS_DIR = Path(os.environ.get("QPRR_MODELS", "") or _models_dir())
 
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
