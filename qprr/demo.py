@@ -8,14 +8,17 @@ prints; the same function serves the docs example and the tests.
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from qprr.extras import check, installed
 from qprr.lie import rotation_exp
 from qprr.limits import JointLimits
+from qprr.outputs import check_output_path
 from qprr.paths import Circle, PiecewisePath, StraightLine
 from qprr.resolved_rate import resolved_rate
 from qprr.robot import Robot
@@ -39,6 +42,26 @@ class DemoOptions:
     plot: str | None = "qprr_demo.png"
     video: str | None = None
     progress: bool = False
+    cross_check: str = "raise"
+
+
+#: Planned end-effector error above which the demo warns that Δt may be too coarse, m.
+COARSE_DT_ERROR = 1e-3
+#: Suffixes of the outputs (checked before any work).
+PLOT_SUFFIXES = (".png", ".svg", ".pdf")
+VIDEO_SUFFIXES = (".mp4", ".gif")
+
+
+def check_outputs(opts: DemoOptions) -> None:
+    """Check the output paths and the extras they need, before planning (see
+    :func:`qprr.outputs.check_output_path`); raise InputError or MissingDependencyError."""
+    if opts.plot:
+        check_output_path(opts.plot, "--plot", PLOT_SUFFIXES)
+    if opts.video:
+        check_output_path(opts.video, "--video", VIDEO_SUFFIXES)
+        needs = ("imageio", "imageio_ffmpeg") if str(opts.video).lower().endswith(".mp4") \
+            else ("imageio",)
+        check(needs, f"--video {opts.video}")
 
 
 def demo_path(robot: Robot, duration_scale: float = 1.0) -> PiecewisePath:
@@ -66,23 +89,39 @@ def demo_path(robot: Robot, duration_scale: float = 1.0) -> PiecewisePath:
 
 
 class _Bar:
-    """A tqdm progress bar fed with fractions, or nothing."""
+    """A progress bar fed with fractions (tqdm when installed, else a plain line), or nothing.
+
+    It shows the percentage and the time left, not a rate (fractions fed as percent would make
+    tqdm's rate a meaningless "%/s"), and reaches 100 % on :meth:`close`.
+    """
+
+    FORMAT = "{desc}: {percentage:3.0f}%|{bar}| {elapsed}<{remaining}"
 
     def __init__(self, enabled: bool, desc: str) -> None:
-        self.bar = None
-        if enabled:
+        self.bar: Any = None
+        self.desc = desc
+        self.enabled = enabled
+        self.last = -1
+        if enabled and installed("tqdm"):
             from tqdm import tqdm
 
-            self.bar = tqdm(total=100, desc=desc, leave=False, unit="%")
+            self.bar = tqdm(total=100, desc=desc, leave=False, bar_format=self.FORMAT)
 
     def __call__(self, fraction: float) -> None:
+        percent = min(100, max(0, round(100 * fraction)))
         if self.bar is not None:
-            self.bar.n = round(100 * fraction)
+            self.bar.n = percent
             self.bar.refresh()
+        elif self.enabled and percent != self.last:
+            print(f"\r{self.desc}: {percent:3d}%", end="", file=sys.stderr, flush=True)
+        self.last = percent
 
     def close(self) -> None:
+        self(1.0)
         if self.bar is not None:
             self.bar.close()
+        elif self.enabled:
+            print("\r" + " " * (len(self.desc) + 6) + "\r", end="", file=sys.stderr, flush=True)
 
 
 def run_demo(opts: DemoOptions | None = None) -> dict[str, Any]:
@@ -93,6 +132,7 @@ def run_demo(opts: DemoOptions | None = None) -> dict[str, Any]:
         text the CLI prints.
     """
     opts = opts or DemoOptions()
+    check_outputs(opts)
     robot = Robot.load(opts.robot)
     path = demo_path(robot, opts.duration_scale)
     limits = JointLimits.from_robot(robot) if opts.limits else None
@@ -101,7 +141,8 @@ def run_demo(opts: DemoOptions | None = None) -> dict[str, Any]:
     start = time.perf_counter()
     traj = resolved_rate(robot, path, robot.home, opts.variant, dt=opts.dt,
                          integrator=opts.integrator, twist=opts.twist, limits=limits,
-                         gain=opts.gain, solver=opts.solver, progress=bar)
+                         gain=opts.gain, solver=opts.solver, cross_check=opts.cross_check,
+                         progress=bar)
     planning_time = time.perf_counter() - start
     bar.close()
 
@@ -122,10 +163,19 @@ def run_demo(opts: DemoOptions | None = None) -> dict[str, Any]:
         from qprr.render import render_video
 
         trace = np.array([path.pose(t)[:3, 3] for t in np.linspace(0, path.duration, 200)])
-        render_video(robot, log, opts.video, trace=trace)
+        bar = _Bar(opts.progress, "rendering")
+        render_video(robot, log, opts.video, trace=trace, progress=bar)
+        bar.close()
         written["video"] = str(opts.video)
     within = bool(limits is None or np.all(
         (traj.q >= robot.q_min - 1e-12) & (traj.q <= robot.q_max + 1e-12)))
+    warnings: list[str] = []
+    if plan["max_position_error"] > COARSE_DT_ERROR:
+        warnings.append(
+            f"the planned end-effector error reaches {1e3 * plan['max_position_error']:.1f} mm "
+            f"(> {1e3 * COARSE_DT_ERROR:g} mm): Δt = {opts.dt:g} s is likely too coarse for "
+            f"this {path.duration:g} s path; try --dt {min(0.01, opts.dt / 10):g}"
+            + ("" if opts.gain > 0 else " or a closed-loop --gain"))
     result = {
         "robot": robot.name,
         "variant": repr(opts.variant),
@@ -140,6 +190,7 @@ def run_demo(opts: DemoOptions | None = None) -> dict[str, Any]:
         "tracking": tracking,
         "within_limits": within,
         "files": written,
+        "warnings": warnings,
     }
     result["table"] = format_table(result)
     return result

@@ -100,3 +100,81 @@ def test_readme_example_is_the_tested_quickstart():
     for line in block.strip().splitlines():
         assert line in script, f"README line not in quickstart.py: {line!r}"
     assert "qprr demo" in readme and 'pip install -e ".[dev]"' in readme
+
+
+# -- errors before any work: one line on stderr, exit code 2, no traceback, nothing written -----
+
+
+def _qprr(*argv: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ, MPLBACKEND="Agg",
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    return subprocess.run([sys.executable, "-m", "qprr.cli", *argv], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize(("argv", "expected"), [
+    (["demo", "--plot", "/proc/qprr_x.png"], "--plot: cannot write in folder '/proc'"),
+    (["demo", "--plot", "", "--video", "/proc/x.mp4"], "--video: cannot write in folder"),
+    (["demo", "--plot", "missing/x.png"], "folder 'missing' does not exist"),
+    (["demo", "--plot", "x.jpg"], "unsupported file type '.jpg'"),
+    (["demo", "--plot", "", "--video", "x.avi"], "unsupported file type '.avi'"),
+    (["demo", "--plot", ".", "--short"], "is a folder, expected a file name"),
+    (["demo", "--variant", "damped", "--weights", "1", "2"], "--weights does nothing"),
+    (["demo", "--variant", "moore_penrose", "--rho", "0.1"], "--rho does nothing"),
+    (["demo", "--variant", "weighted", "--rho", "0.1"], "--rho does nothing"),
+    (["demo", "--solver", "foo", "--plot", ""], "unknown QP backend 'foo'"),
+    (["demo", "--dt", "0", "--plot", ""], "--dt must be a positive"),
+    (["compare", "--out", "/proc/cmp", "--quick"], "--out: cannot write in folder '/proc'"),
+    (["compare", "--out", "no/such/folder", "--quick"], "does not exist"),
+])
+def test_cli_errors_are_one_line_before_any_work(tmp_path, argv, expected):
+    run = _qprr(*argv, cwd=tmp_path)
+    assert run.returncode == 2, run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("qprr: error: "), run.stderr
+    assert expected in lines[0]
+    assert "Traceback" not in run.stderr and run.stdout == ""
+    assert list(tmp_path.iterdir()) == []  # no file, no folder, no leftover probe
+
+
+def test_version_and_defaults_in_help(tmp_path):
+    version = _qprr("--version", cwd=tmp_path)
+    assert version.returncode == 0 and version.stdout.strip() == f"qprr {qprr.__version__}"
+    text = _qprr("demo", "--help", cwd=tmp_path).stdout
+    for default in ("(default: panda)", "(default: 0.02)", "(default: rk4)", "(default: 0.01)",
+                    "(default: qprr_demo.png)", "(default: raise)", "--cross-check"):
+        assert default in " ".join(text.split()), default
+    top = _qprr("--help", cwd=tmp_path).stdout
+    assert "``" not in top and "``" not in text
+
+
+def test_coarse_dt_warns_on_stderr(capsys):
+    assert main(["demo", "--quiet", "--plot", "", "--dt", "4", "--short"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("qprr: warning: the planned end-effector error")
+    assert "--dt" in err[0]
+
+
+def test_fine_dt_does_not_warn(capsys):
+    assert main(["demo", "--quiet", "--plot", "", "--short"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_cross_check_advice_fits_the_situation(capsys):
+    """ρ = 0 on daqp: the advice is damping or --cross-check, not "use daqp"."""
+    assert main(["demo", "--quiet", "--plot", "", "--short", "--rho", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "--rho > 0" in err and "--cross-check warn" in err and "use --solver daqp" not in err
+    assert main(["demo", "--quiet", "--plot", "", "--short", "--rho", "0",
+                 "--cross-check", "off"]) == 0
+
+
+def test_missing_solver_extra_names_the_extra():
+    from qprr.cli import UsageError, _check_solver
+
+    _check_solver("daqp")
+    with pytest.raises(UsageError, match="unknown QP backend"):
+        _check_solver("no_such_solver")
+    with pytest.raises(UsageError, match=r"pip install 'qpsolvers\[cvxopt\]'"):
+        _check_solver("cvxopt")  # known to qpsolvers, not installed here, not a qprr extra
