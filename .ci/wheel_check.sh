@@ -14,11 +14,13 @@ echo "== build sdist + wheel into $work/dist"
   || { tail -30 "$work/build.log"; exit 1; }
 wheel="$(ls "$work"/dist/qprr-*.whl)"
 sdist="$(ls "$work"/dist/qprr-*.tar.gz)"
+in_wheel="$("$python" -m zipfile -l "$wheel")"
+in_sdist="$(tar tzf "$sdist")"
 for f in qprr/models/panda.xml qprr/models/ur5e.xml qprr/models/planar3r.xml LICENSE; do
-  "$python" -m zipfile -l "$wheel" | grep -q "$f" || { echo "wheel lacks $f"; exit 1; }
+  grep -q "$f" <<<"$in_wheel" || { echo "wheel lacks $f"; exit 1; }
 done
 for f in models/panda.xml LICENSE; do
-  tar tzf "$sdist" | grep -q "/$f\$" || { echo "sdist lacks $f"; exit 1; }
+  grep -q "/$f\$" <<<"$in_sdist" || { echo "sdist lacks $f"; exit 1; }
 done
 echo "wheel: $(du -k "$wheel" | cut -f1) kB, sdist: $(du -k "$sdist" | cut -f1) kB"
 

@@ -12,14 +12,17 @@ from qprr.errors import (
     IKError,
     InfeasibleError,
     InputError,
+    MissingDependencyError,
     ModelError,
     NotRigidTransformError,
     QprrError,
+    QprrWarning,
     SingularJacobianError,
     SolverError,
 )
 from qprr.fastpath import FAST_BACKENDS, FastBackend, fast_backend
 from qprr.ik import ik, waypoint_ik
+from qprr.initial import initial_configuration
 from qprr.limits import JointLimits
 from qprr.paths import (
     Circle,
@@ -30,6 +33,7 @@ from qprr.paths import (
     PiecewisePath,
     StraightLine,
 )
+from qprr.poses import as_pose, pose
 from qprr.resolved_rate import resolved_rate
 from qprr.robot import Robot, available_models
 from qprr.solve import Solution, solve
@@ -79,12 +83,14 @@ __all__ = [
     "JointSpline",
     "JointSplineMotion",
     "JointTrajectory",
+    "MissingDependencyError",
     "ModelError",
     "MoorePenrose",
     "NotRigidTransformError",
     "Path",
     "PiecewisePath",
     "QprrError",
+    "QprrWarning",
     "Robot",
     "SimulationError",
     "SingularJacobianError",
@@ -98,13 +104,16 @@ __all__ = [
     "Waypoints",
     "Weighted",
     "__version__",
+    "as_pose",
     "available_models",
     "default_backend",
     "fast_backend",
     "get_backend",
     "ik",
+    "initial_configuration",
     "installed_backends",
     "lie",
+    "pose",
     "resolved_rate",
     "solve",
     "time_scaling",

@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from qprr.errors import InputError, NotRigidTransformError
+from qprr.poses import as_pose
 
 #: Default tolerance on ‖RᵀR − I‖, |det R − 1| and the last row of a pose.
 RIGID_TOL = 1e-6
@@ -53,7 +54,7 @@ def check_pose(g: np.ndarray, name: str = "pose", tol: float = RIGID_TOL) -> np.
     """Validate a rigid transform g = [[R, p], [0, 1]] ∈ SE(3).
 
     Args:
-        g: Candidate 4×4 matrix.
+        g: Candidate 4×4 matrix, or a pose-like object (see :func:`qprr.poses.as_pose`).
         name: Argument name used in error messages.
         tol: Tolerance on ‖RᵀR − I‖_F, |det R − 1| and |last row − [0 0 0 1]|.
 
@@ -63,7 +64,7 @@ def check_pose(g: np.ndarray, name: str = "pose", tol: float = RIGID_TOL) -> np.
     Raises:
         NotRigidTransformError: If ``g`` is not a 4×4 rigid transform.
     """
-    a = np.asarray(g, dtype=np.float64)
+    a = as_pose(g, name)  # also mink.SE3, spatialmath SE3 (qprr.poses)
     if a.shape != (4, 4):
         raise NotRigidTransformError(name, f"expected a 4×4 homogeneous matrix, got {a.shape}.")
     if not np.all(np.isfinite(a)):
