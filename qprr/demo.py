@@ -220,7 +220,8 @@ def format_table(result: dict[str, Any]) -> str:
          f"{get(trk, 'rms_joint_error'):.2e} / {get(trk, 'max_joint_error'):.2e} rad"),
         ("tracking EE error vs desired (rms/max)",
          f"{1e3 * get(trk, 'rms_position_error_desired'):.3f} / "
-         f"{1e3 * get(trk, 'max_position_error_desired'):.3f} mm"),
+         f"{1e3 * get(trk, 'max_position_error_desired'):.3f} mm"
+         if "rms_position_error_desired" in trk else "n/a (no desired motion)"),
         ("peak torque", f"{get(trk, 'peak_torque'):.1f} N·m"),
     ]
     for kind, name in result["files"].items():

@@ -357,7 +357,8 @@ class Circle(Path):
         return np.concatenate([R.T @ pdot, w_b])
 
     def __repr__(self) -> str:
-        return (f"Circle(center={self.center.tolist()}, radius={self.radius:g}, "
+        center = [round(float(c), 4) for c in self.center]
+        return (f"Circle(center={center}, radius={self.radius:.4g}, "
                 f"duration={self.duration:g}, orientation={self.orientation!r}, "
                 f"turns={self.turns:g})")
 
@@ -497,7 +498,9 @@ class PiecewisePath(Path):
         return self.segments[i].spatial_twist(tl)
 
     def __repr__(self) -> str:
-        return f"PiecewisePath({list(self.segments)!r})"
+        kinds = [type(s).__name__ for s in self.segments]
+        text = ", ".join(kinds) if len(kinds) <= 4 else f"{kinds[0]}, ... ({len(kinds)} segments)"
+        return f"PiecewisePath([{text}], duration={self.duration:.6g})"
 
 
 # ---------------------------------------------------------------------- joint space
@@ -514,6 +517,10 @@ class _JointMotion(ABC):
     def duration(self) -> float:
         """t_end − t_start, s."""
         return self.t_end - self.t_start
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(n={self.n}, t=[{self.t_start:.6g}, {self.t_end:.6g}], "
+                f"method={self._method!r})")
 
     def _clamp(self, t: float | np.ndarray) -> np.ndarray:
         a = np.asarray(t, dtype=np.float64)

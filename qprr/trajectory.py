@@ -8,13 +8,17 @@ the piecewise cubic Hermite θ*(t) through (t_k, θ_k, θ̇_k) that MuJoCo track
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, fields, replace
-from typing import Protocol, runtime_checkable
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline, PPoly
 
 from qprr.errors import InputError
+from qprr.records import Summary, columns, dataframe, load_npz, save_npz, write_csv
+from qprr.reprs import short_repr
 
 
 @runtime_checkable
@@ -74,6 +78,11 @@ class PiecewiseReference:
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(θ*(t), θ̇*(t))."""
         return self.q(t), self.qdot(t)
+
+    def __repr__(self) -> str:
+        pieces = int(self._spline.x.size - 1)
+        return short_repr(self, {"n": self.n, "t": [self.t_start, self.t_end],
+                                 "pieces": pieces})
 
 
 class JointSpline(PiecewiseReference):
@@ -181,21 +190,65 @@ class JointTrajectory:
                 cut[f.name] = v[:k]
         return replace(self, **cut)
 
-    def summary(self) -> dict[str, float]:
-        """Max task errors, peak joint rate, min σ and cross-check deviation, as plain floats."""
+    def __repr__(self) -> str:
+        values: dict[str, Any] = {"samples": len(self), "n": self.n}
+        if self.t.size:
+            values["t"] = [float(self.t[0]), float(self.t[-1])]
+        values["method"] = self.method
+        if self.position_error is not None and np.isfinite(self.position_error).any():
+            values["max_position_error"] = float(np.nanmax(self.position_error))
+        return short_repr(self, values)
+
+    # -- export ---------------------------------------------------------------------------
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """``t``, ``q_<joint>``, ``qdot_<joint>`` as named (N,) columns."""
+        return columns({"t": self.t, "q": self.q, "qdot": self.qdot}, self.joint_names, self.n)
+
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
+        """Write columns ``t``, ``q_<joint>``, ``qdot_<joint>`` (header line, comma-separated).
+
+        Every number has 17 significant digits, so reading the file back (``np.loadtxt``,
+        ``pandas.read_csv(..., float_precision="round_trip")``) gives the float64 values exactly.
+        Returns the path written.
+        """
+        return write_csv(self.columns(), path)
+
+    def to_dataframe(self) -> Any:
+        """The CSV columns as a ``pandas.DataFrame`` (needs pandas: ``qprr[dataframe]``)."""
+        return dataframe(self.columns(), "JointTrajectory.to_dataframe()")
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Save every field to an ``.npz`` file (no pickle); :meth:`load` restores it bitwise.
+
+        Returns the path written (``.npz`` appended when missing).
+        """
+        return save_npz(self, path, "JointTrajectory")
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> JointTrajectory:
+        """Read a trajectory written by :meth:`save`."""
+        return load_npz(cls, path, "JointTrajectory")
+
+    def summary(self) -> Summary:
+        """Max task errors, peak joint rate, min σ and cross-check deviation, as plain floats.
+
+        A joint-space motion has no task-space error: those keys are absent and
+        ``summary.missing`` (or the KeyError of ``summary[key]``) says why.
+        """
         def mx(a: np.ndarray | None) -> float:
-            return float(np.nanmax(a)) if a is not None and a.size else float("nan")
+            if a is None or not a.size or not np.isfinite(a).any():
+                return float("nan")
+            return float(np.nanmax(a))
 
         def mn(a: np.ndarray | None) -> float:
-            return float(np.nanmin(a)) if a is not None and a.size else float("nan")
+            if a is None or not a.size or not np.isfinite(a).any():
+                return float("nan")
+            return float(np.nanmin(a))
 
-        return {
+        values: dict[str, float] = {
             "samples": float(len(self)),
             "duration": self.duration,
-            "max_position_error": mx(self.position_error),
-            "final_position_error": float(self.position_error[-1])
-            if self.position_error is not None and self.position_error.size else float("nan"),
-            "max_rotation_error": mx(self.rotation_error),
             "peak_joint_rate": mx(np.abs(self.qdot)) if self.qdot.size else float("nan"),
             "min_sigma": mn(self.sigma_min),
             "max_deviation": mx(self.deviation),
@@ -203,3 +256,14 @@ class JointTrajectory:
             "total_solve_time": float(np.nansum(self.solve_time))
             if self.solve_time is not None else float("nan"),
         }
+        missing: dict[str, str] = {}
+        task = ("max_position_error", "final_position_error", "max_rotation_error")
+        if self.position_error is None or not self.position_error.size:
+            why = ("the trajectory has no task-space error (a joint-space motion, or made "
+                   "without a desired path)")
+            missing.update(dict.fromkeys(task, why))
+        else:
+            values["max_position_error"] = mx(self.position_error)
+            values["final_position_error"] = float(self.position_error[-1])
+            values["max_rotation_error"] = mx(self.rotation_error)
+        return Summary(values, missing)

@@ -279,6 +279,23 @@ class Waypoints:
             raise InputError("t", "contains NaN or inf; pass finite times.")
         return np.clip(a, self._t[0], self._t[-1])
 
+    @property
+    def t_start(self) -> float:
+        """t_0, s (as a path's ``t_start``)."""
+        return float(self._t[0])
+
+    @property
+    def t_end(self) -> float:
+        """t_{N−1}, s."""
+        return float(self._t[-1])
+
+    def pose(self, t: float | np.ndarray) -> np.ndarray:
+        """g(t): the same as a path's ``pose(t)`` (see :meth:`interpolate`).
+
+        So that Waypoints go wherever a path does (``track(desired=waypoints)``).
+        """
+        return self.interpolate(t)
+
     def interpolate(self, t: float | np.ndarray) -> np.ndarray:
         """Pose at any time by the screw motion within its step.
 

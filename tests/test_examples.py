@@ -4,8 +4,10 @@ Conventions for an example ``docs/examples/<name>.py`` (new examples are picked 
 editing this file):
 
 * it runs from the repository root with no arguments and exits with status 0 within 120 s;
-* it writes at least one figure ``docs/figures/<name>.<ext>`` or ``docs/figures/<name>_*.<ext>``
-  (png, svg, pdf or gif), and every such file it writes is non-empty;
+* it writes at least one figure ``<name>.<ext>`` or ``<name>_*.<ext>`` (png, svg, pdf or gif)
+  into ``$QPRR_FIGURES`` (default ``docs/figures``), and every such file is non-empty. The
+  tests point ``QPRR_FIGURES`` at a temporary folder, so running them leaves the tracked
+  figures alone; ``.ci/figures.sh`` regenerates docs/figures;
 * a docs page that shows its source does so in a fenced block titled with its path,
   ````` ```python title="docs/examples/<name>.py" `````, whose text is the file's, verbatim.
 """
@@ -16,7 +18,6 @@ import os
 import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -32,10 +33,10 @@ FENCE = re.compile(r'^(?P<fence>`{3,})python[^\n]*title="(?P<title>docs/examples
                    r"[^\n]*\n(?P<body>.*?)^(?P=fence)[ \t]*$", re.MULTILINE | re.DOTALL)
 
 
-def figures_of(script: Path) -> list[Path]:
-    """Files in docs/figures named after the script: <stem>.<ext> or <stem>_*.<ext>."""
+def figures_of(script: Path, folder: Path = FIGURES) -> list[Path]:
+    """Files in ``folder`` named after the script: <stem>.<ext> or <stem>_*.<ext>."""
     stem = script.stem
-    return [p for p in FIGURES.glob(f"{stem}*")
+    return [p for p in folder.glob(f"{stem}*")
             if p.suffix.lower() in FIGURE_SUFFIXES
             and (p.stem == stem or p.stem.startswith(stem + "_"))]
 
@@ -45,9 +46,9 @@ def test_there_are_examples() -> None:
 
 
 @pytest.mark.parametrize("script", EXAMPLES, ids=lambda p: p.name)
-def test_example_runs_and_writes_its_figure(script: Path) -> None:
-    env = {**os.environ, "MPLBACKEND": "Agg", "MUJOCO_GL": "egl"}
-    started = time.time() - 1.0  # slack for file systems with coarse timestamps
+def test_example_runs_and_writes_its_figure(script: Path, tmp_path: Path) -> None:
+    env = {**os.environ, "MPLBACKEND": "Agg", "MUJOCO_GL": "egl", "QPRR_FIGURES": str(tmp_path)}
+    tracked = {p: p.stat().st_mtime_ns for p in figures_of(script)}
     try:
         result = subprocess.run([sys.executable, str(script)], cwd=ROOT, env=env,
                                 capture_output=True, text=True, timeout=TIMEOUT, check=False)
@@ -57,11 +58,13 @@ def test_example_runs_and_writes_its_figure(script: Path) -> None:
         f"{script.name} exited with {result.returncode}\n--- stdout\n{result.stdout[-3000:]}"
         f"\n--- stderr\n{result.stderr[-3000:]}")
     assert result.stdout.strip(), f"{script.name} printed nothing (it should print its numbers)"
-    written = [p for p in figures_of(script) if p.stat().st_mtime >= started]
-    assert written, (f"{script.name} wrote no figure docs/figures/{script.stem}.<ext> or "
-                     f"docs/figures/{script.stem}_*.<ext>")
+    written = figures_of(script, tmp_path)
+    assert written, (f"{script.name} wrote no figure {script.stem}.<ext> or "
+                     f"{script.stem}_*.<ext> into $QPRR_FIGURES")
     for figure in written:
-        assert figure.stat().st_size > 0, f"{figure.relative_to(ROOT)} is empty"
+        assert figure.stat().st_size > 0, f"{figure.name} is empty"
+    assert {p: p.stat().st_mtime_ns for p in figures_of(script)} == tracked, (
+        f"{script.name} rewrote docs/figures although QPRR_FIGURES was set")
 
 
 def quoted_blocks() -> list[tuple[Path, str, str]]:

@@ -17,6 +17,7 @@ per step is printed with its ratio to numpy's. It writes docs/figures/bench_step
 depend on the machine.
 """
 
+import os
 import platform
 import time
 from pathlib import Path
@@ -27,7 +28,9 @@ from matplotlib.figure import Figure
 import qprr
 from qprr.plot import save_figure
 
-FIGURE = Path(__file__).resolve().parents[1] / "figures" / "bench_step.png"
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+FIGURE = FIGURES / "bench_step.png"
 REPEATS = 60
 RHO = 0.01
 

@@ -49,7 +49,9 @@ import qprr  # noqa: E402
 from qprr.backends import QpsolversBackend  # noqa: E402
 from qprr.demo import demo_path  # noqa: E402
 
-FIGURE = Path(__file__).resolve().parents[1] / "figures" / "benchmark.png"
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+FIGURE = FIGURES / "benchmark.png"
 RHO = 0.05
 GAIN = 5.0  # closed loop, as in qprr demo: ξ_k = ξ*_k + K·log(g(θ_k)⁻¹g*(t_k))
 DT = 0.001

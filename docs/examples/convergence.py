@@ -5,6 +5,7 @@ error of a rotating Panda straight line for Euler, RK4 and RK45 at several steps
 ratio between successive halvings, and writes docs/figures/convergence.png.
 """
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,9 @@ from matplotlib.figure import Figure  # no pyplot: no GUI backend, Agg when savi
 
 import qprr
 
-FIGURE = Path(__file__).resolve().parents[1] / "figures" / "convergence.png"
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+FIGURE = FIGURES / "convergence.png"
 
 robot = qprr.Robot.load("panda")
 q0 = np.array([0.52, -1.16, -0.26, -2.31, 1.49, 1.81, 0.76])  # EE rotation angle ≈ 1.42 rad

@@ -5,6 +5,7 @@ circle, open loop (K = 0) at two steps and closed loop ξ + K·log(g(θ)⁻¹g*(
 gains. It prints the task errors and writes docs/figures/drift.png.
 """
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,9 @@ from matplotlib.figure import Figure
 import qprr
 from qprr.plot import plot_task_error, save_figure
 
-FIGURE = Path(__file__).resolve().parents[1] / "figures" / "drift.png"
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+FIGURE = FIGURES / "drift.png"
 
 robot = qprr.Robot.load("panda")
 q0 = np.array([0.52, -1.16, -0.26, -2.31, 1.49, 1.81, 0.76])

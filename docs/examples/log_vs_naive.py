@@ -7,6 +7,7 @@ twist="naive" for Euler and RK4, in the body and spatial frames, and shows the w
 from the home pose. It writes docs/figures/log_vs_naive.png.
 """
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,9 @@ import qprr
 from qprr.plot import plot_task_error, save_figure
 from qprr.waypoints import rotation_angles
 
-FIGURE = Path(__file__).resolve().parents[1] / "figures" / "log_vs_naive.png"
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+FIGURE = FIGURES / "log_vs_naive.png"
 
 robot = qprr.Robot.load("panda")
 q0 = np.array([0.52, -1.16, -0.26, -2.31, 1.49, 1.81, 0.76])

@@ -5,7 +5,9 @@ docs/figures/pipeline_*.png and docs/figures/pipeline.gif and prints the numbers
 "From waypoints to MuJoCo" page.
 """
 
+import os
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -13,6 +15,9 @@ import qprr
 from qprr.demo import demo_path
 from qprr.plot import plot_joints, plot_summary, plot_task_error
 from qprr.render import render_video
+
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
 
 # 1. Desired motion: the demo's line-then-circle, as closely spaced waypoints g*(t_k).
 robot = qprr.Robot.load("panda")
@@ -44,10 +49,10 @@ print(f"tracking: joint error rms {s['rms_joint_error']:.2e} rad, EE error vs de
       f"rms {1e3 * s['rms_position_error_desired']:.3f} mm / max "
       f"{1e3 * s['max_position_error_desired']:.3f} mm, peak torque {s['peak_torque']:.1f} N·m")
 
-plot_joints(log, path="docs/figures/pipeline_joints.png")
-plot_task_error(log, path="docs/figures/pipeline_errors.png")
-plot_summary(traj, log, "docs/figures/pipeline_summary.png", qdot_max=robot.qdot_max)
+plot_joints(log, path=FIGURES / "pipeline_joints.png")
+plot_task_error(log, path=FIGURES / "pipeline_errors.png")
+plot_summary(traj, log, FIGURES / "pipeline_summary.png", qdot_max=robot.qdot_max)
 trace = np.array([path.pose(t)[:3, 3] for t in np.linspace(0.0, path.duration, 200)])
-render_video(robot, log, "docs/figures/pipeline.gif", fps=8, width=320, height=240,
+render_video(robot, log, FIGURES / "pipeline.gif", fps=8, width=640, height=480,
              trace=trace, shadows=False)
 print("wrote docs/figures/pipeline_{joints,errors,summary}.png and pipeline.gif")

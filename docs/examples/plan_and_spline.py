@@ -6,6 +6,7 @@ Panda straight line (RK4, log twists), solves IK at every waypoint of the same l
 partial result a failure keeps, and writes docs/figures/plan_and_spline.png.
 """
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,9 @@ from matplotlib.figure import Figure
 import qprr
 from qprr.plot import plot_joints, save_figure
 
-FIGURE = Path(__file__).resolve().parents[1] / "figures" / "plan_and_spline.png"
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+FIGURE = FIGURES / "plan_and_spline.png"
 
 
 def rotating_line(robot: qprr.Robot, q0: np.ndarray) -> qprr.StraightLine:

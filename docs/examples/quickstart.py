@@ -1,8 +1,14 @@
 """README quickstart: plan a Panda straight line by resolved rate and track it in MuJoCo."""
 
+import os
+from pathlib import Path
+
 import numpy as np
 
 import qprr
+
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
 
 robot = qprr.Robot.load("panda")
 g0 = robot.fk(robot.home)                       # 4×4 pose of the flange at home
@@ -26,4 +32,4 @@ print(f"planned: {1e3 * traj.position_error.max():.4f} mm, "
 
 from qprr.plot import plot_summary  # noqa: E402  (kept last so the example reads top-down)
 
-plot_summary(traj, log, "docs/figures/quickstart.png", qdot_max=robot.qdot_max)
+plot_summary(traj, log, FIGURES / "quickstart.png", qdot_max=robot.qdot_max)

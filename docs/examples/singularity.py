@@ -6,6 +6,7 @@ Damped(ρ). It prints σ_min, peak joint rates and task errors, and writes
 docs/figures/singularity.png.
 """
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,9 @@ import qprr
 from qprr.plot import plot_conditioning, plot_rate_limits, plot_task_error, save_figure
 from qprr.resolved_rate import node_twists
 
-FIGURE = Path(__file__).resolve().parents[1] / "figures" / "singularity.png"
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+FIGURE = FIGURES / "singularity.png"
 DT = 0.01
 RHO = 0.05
 

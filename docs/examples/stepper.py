@@ -6,6 +6,7 @@ with Damped(ρ = 0.01) under velocity limits tight enough to bind. It writes
 docs/figures/stepper.png.
 """
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,9 @@ from matplotlib.figure import Figure
 import qprr
 from qprr.plot import save_figure
 
-FIGURE = Path(__file__).resolve().parents[1] / "figures" / "stepper.png"
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+FIGURE = FIGURES / "stepper.png"
 
 robot = qprr.Robot.load("panda")
 q0 = np.array([0.52, -1.16, -0.26, -2.31, 1.49, 1.81, 0.76])
