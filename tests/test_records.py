@@ -43,7 +43,7 @@ def test_short_repr_summarises_arrays_by_shape():
         W = np.eye(300)
         rho = 0.25
         v = np.array([1.0, 2.0])
-        names = [f"j{i}" for i in range(9)]
+        names = tuple(f"j{i}" for i in range(9))
 
     text = short_repr(Thing(), ["W", "rho", "v", "names"])
     assert text == "Thing(W=<300×300 float64>, rho=0.25, v=[1, 2], names=<9 items>)"
