@@ -10,6 +10,9 @@
   </visual>
 
   <asset>
+    <!-- A light sky instead of black: gradient skybox (videos, the viewer). -->
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.93 0.95 0.98" rgb2="0.70 0.78 0.88"
+             width="512" height="3072"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.84 0.86" rgb2="0.72 0.74 0.77"
              width="512" height="512" mark="edge" markrgb="0.6 0.62 0.65"/>
     <material name="floor" texture="grid" texrepeat="8 8" reflectance="0"/>

@@ -184,19 +184,32 @@ def add_sphere(scene: mujoco.MjvScene, pos: np.ndarray, rgba: np.ndarray,
 
 
 def default_camera(model: mujoco.MjModel, points: np.ndarray | None = None) -> mujoco.MjvCamera:
-    """A free camera looking at the workspace: lookat between the model's ``statistic`` centre
-    and the centre of ``points`` (the motion's end-effector positions), distance ≈ 2 m.
+    """A free camera framed on the motion's workspace.
+
+    With ``points`` (the desired path and the end-effector positions) the camera looks at the
+    centre of their bounding box from the side (perpendicular to the base → path direction,
+    so the arm does not stand between the camera and the path), 35° from above, at the
+    distance where that box fills about half the frame height (at least 0.7 m). Without
+    points it shows the whole model (its ``statistic`` centre and extent).
     """
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    centre = np.array(model.stat.center, dtype=np.float64)
-    if points is not None and len(points):
-        lo, hi = np.min(points, axis=0), np.max(points, axis=0)
-        centre = 0.5 * (centre + 0.5 * (lo + hi))
+    cam.elevation = -35.0
+    if points is None or not len(points):
+        cam.lookat[:] = np.array(model.stat.center, dtype=np.float64)
+        cam.distance = float(np.clip(1.4 * model.stat.extent, 1.6, 3.5))
+        cam.azimuth = 135.0
+        return cam
+    pts = np.asarray(points, dtype=np.float64)
+    lo, hi = np.min(pts, axis=0), np.max(pts, axis=0)
+    centre = 0.5 * (lo + hi)
     cam.lookat[:] = centre
-    cam.distance = float(np.clip(1.4 * model.stat.extent, 1.6, 3.5))
-    cam.azimuth = 135.0
-    cam.elevation = -25.0
+    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.1)
+    half_fov = np.radians(float(model.vis.global_.fovy)) / 2.0
+    cam.distance = max(0.7, radius / np.tan(half_fov) / 0.5)
+    # Look from beyond the path back towards the base (world origin) in the horizontal plane.
+    away = centre[:2] if np.linalg.norm(centre[:2]) > 1e-6 else np.array([1.0, 0.0])
+    cam.azimuth = float(np.degrees(np.arctan2(-away[1], -away[0]))) + 90.0
     return cam
 
 
@@ -277,7 +290,8 @@ def render_video(
         trace: Desired end-effector positions (M, 3) drawn as a green line. None → the log's
             ``pose_desired`` (else its planned FK), or the trajectory's ``pose_desired``; an
             empty array draws none.
-        camera: None (a free camera on the workspace, ≈ 2 m away), a dict overriding
+        camera: None (a free camera framed on the path, see :func:`default_camera`), a dict
+            overriding
             ``lookat``/``distance``/``azimuth``/``elevation`` of that camera, a model camera
             name or id, or an ``mujoco.MjvCamera``.
         times: Sample times (N,) for an array of configurations.
@@ -322,7 +336,7 @@ def render_video(
         ee[f] = data.site_xpos[site]
     cam = _camera(model, camera, np.vstack([ee, trace_pts]))
 
-    line_px = max(1.0, round(min(width, height) / 160.0))  # ≈ 3 px at 640×480
+    line_px = max(2.0, round(min(width, height) / 100.0))  # ≈ 5 px at 640×480
     out.parent.mkdir(parents=True, exist_ok=True)
     renderer = _renderer(model, int(width), int(height))
     try:

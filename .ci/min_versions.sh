@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Minimum versions: install every declared lower bound exactly (core and the video, compare,
+# solvers and dataframe extras) into a fresh virtualenv, then run the test suite there.
+#
+# What runs: every test module except test_examples.py (the docs scripts: slow, and they
+# measure figures, not compatibility) and test_benchmarks.py (mink ≥ 1.0 needs mujoco ≥ 3.3.6,
+# above the core minimum, so the bench extra cannot sit at the core minimums; the benchmarks
+# run in the main CI job). The dask extra is left out for time (its minimum is exercised by
+# test_compare's dask tests in the main job).
+# Usage: .ci/min_versions.sh [workdir]
+set -euo pipefail
+repo="$(cd "$(dirname "$0")/.." && pwd)"
+work="${1:-$(mktemp -d)}"
+[ $# -ge 1 ] || trap 'rm -rf "$work"' EXIT
+mkdir -p "$work"
+python="${PYTHON:-python3}"
+extras="video,compare,solvers,dataframe"
+
+# pkg>=X in [project] dependencies and the chosen extras → pkg==X (tomllib: Python ≥ 3.11).
+"$python" - "$repo/pyproject.toml" "$extras" >"$work/minimums.txt" <<'PY'
+import re, sys, tomllib
+project = tomllib.load(open(sys.argv[1], "rb"))["project"]
+specs = list(project["dependencies"])
+for extra in sys.argv[2].split(","):
+    specs += [s for s in project["optional-dependencies"][extra] if not s.startswith("qprr")]
+specs += ["pytest>=7", "hypothesis>=6.80"]
+for spec in specs:
+    m = re.fullmatch(r"([A-Za-z0-9_.\-]+)(\[[^\]]*\])?>=([0-9][^,;\s]*)", spec.strip())
+    if m:
+        print(f"{m.group(1)}=={m.group(3)}")
+PY
+echo "== minimum versions"; cat "$work/minimums.txt"
+
+"$python" -m venv "$work/venv"
+py="$work/venv/bin/python"
+"$py" -m pip install --quiet --upgrade pip
+# The constraint file pins every direct dependency to its declared minimum.
+PIP_CONSTRAINT="$work/minimums.txt" "$py" -m pip install --quiet "$repo[$extras]" pytest hypothesis
+"$py" -m pip list --format=freeze | grep -i -E "^(numpy|scipy|mujoco|qpsolvers|daqp|matplotlib|osqp|proxsuite|piqp|clarabel|quadprog|imageio|imageio-ffmpeg|joblib|tqdm|pandas|pytest|hypothesis)=="
+
+echo "== tests at the minimum versions"
+cd "$work"   # the installed wheel, not the checkout, is imported
+export MUJOCO_GL="${MUJOCO_GL:-egl}" MPLBACKEND=Agg
+unset PYTHONPATH
+"$py" -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" \
+  --ignore="$repo/tests/test_examples.py" --ignore="$repo/tests/test_benchmarks.py" \
+  "$repo/tests"
