@@ -47,6 +47,8 @@ extra_javascript:
 
 nav:
   - Home: index.md
+  - Installation: installation.md
+  - From the notes to the code: notes_to_code.md
   - Theory:
       - Pseudo-inverse variants: theory/variants.md
       - Joint limits: theory/limits.md
@@ -57,4 +59,35 @@ nav:
       - Benchmarks and solver comparison: guide/benchmarks.md
   - QP backends: solvers.md
   - Errors: errors.md
-  - API reference: api.md
+  - Gallery: gallery.md
+  - API reference:
+      - api/index.md
+      - qprr.robot: api/robot.md
+      - qprr.lie: api/lie.md
+      - qprr.poses: api/poses.md
+      - qprr.variants: api/variants.md
+      - qprr.limits: api/limits.md
+      - qprr.backends: api/backends.md
+      - qprr.fastpath: api/fastpath.md
+      - qprr.solve: api/solve.md
+      - qprr.stepper: api/stepper.md
+      - qprr.paths: api/paths.md
+      - qprr.timing: api/timing.md
+      - qprr.waypoints: api/waypoints.md
+      - qprr.resolved_rate: api/resolved_rate.md
+      - qprr.ik: api/ik.md
+      - qprr.initial: api/initial.md
+      - qprr.trajectory: api/trajectory.md
+      - qprr.track: api/track.md
+      - qprr.tracklog: api/tracklog.md
+      - qprr.plot: api/plot.md
+      - qprr.render: api/render.md
+      - qprr.records: api/records.md
+      - qprr.reprs: api/reprs.md
+      - qprr.cli: api/cli.md
+      - qprr.demo: api/demo.md
+      - qprr.compare: api/compare.md
+      - qprr.errors: api/errors.md
+      - qprr.extras: api/extras.md
+      - qprr.outputs: api/outputs.md
+      - qprr.resources: api/resources.md
