@@ -4,6 +4,8 @@ Data flows one way: model → Jacobian → QP (variant + limits) → solver → 
 integrator → joint trajectory → spline → MuJoCo tracking → logs and plots.
 """
 
+from typing import Any
+
 from qprr import lie
 from qprr.backends import Backend, default_backend, get_backend, installed_backends
 from qprr.errors import (
@@ -47,14 +49,14 @@ from qprr.waypoints import Waypoints
 __version__ = "0.1.0"
 
 
-def view(*args, **kwargs):
+def view(*args: Any, **kwargs: Any) -> None:
     """Open MuJoCo's interactive passive viewer on a log or trajectory (see qprr.render.view)."""
     from qprr.render import view as _view
 
     return _view(*args, **kwargs)
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     """Load the plotting and rendering modules on first use (``qprr.plot``, ``qprr.render``)."""
     if name in ("plot", "render", "compare", "demo"):
         import importlib

@@ -99,7 +99,7 @@ def _cmd_models(args: argparse.Namespace) -> int:
     if not names:
         raise UsageError(f"no robot models found in {qprr.robot.MODELS_DIR}; the installation "
                          "is incomplete: reinstall qprr (pip install --force-reinstall qprr)")
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name in names:
         r = qprr.Robot.load(name)
         rows.append({"name": name, "joints": r.n, "ee_site": r.ee_site,
@@ -203,8 +203,8 @@ def build_parser() -> argparse.ArgumentParser:
     try:
         from qprr.compare import add_arguments
     except ImportError:  # pragma: no cover - compare is optional until installed
-        add_arguments = None
-    if add_arguments is not None:
+        pass
+    else:
         add_arguments(c)
     c.set_defaults(func=_cmd_compare)
     return p

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import fields
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
@@ -53,8 +53,20 @@ def save_npz(obj: Any, path: str | os.PathLike[str], kind: str) -> Path:
             raise InputError(f.name, f"cannot save a {type(value).__name__} field.")
         arrays[f.name] = np.asarray(value)
     meta = json.dumps({"kind": kind, "version": 1, "types": types})
-    np.savez(out, **arrays, **{_META: np.array(meta)})
+    payload = {**arrays, _META: np.array(meta)}
+    cast(Any, np.savez)(out, **payload)
     return out
+
+
+def _strlist(a: np.ndarray) -> list[str]:
+    return [str(x) for x in a]
+
+
+#: How each stored field type is read back from its array.
+_READERS: dict[str, Callable[[np.ndarray], Any]] = {
+    "array": np.asarray, "bool": bool, "int": int, "float": float, "str": str,
+    "strlist": _strlist,
+}
 
 
 def load_npz(cls: type[T], path: str | os.PathLike[str], kind: str) -> T:
@@ -71,15 +83,7 @@ def load_npz(cls: type[T], path: str | os.PathLike[str], kind: str) -> T:
             if typ == "none":
                 values[name] = None
                 continue
-            a = npz[name]
-            values[name] = {
-                "array": lambda a: a,
-                "bool": lambda a: bool(a),
-                "int": lambda a: int(a),
-                "float": lambda a: float(a),
-                "str": lambda a: str(a),
-                "strlist": lambda a: [str(x) for x in a],
-            }[typ](a)
+            values[name] = _READERS[typ](npz[name])
     return cls(**values)
 
 

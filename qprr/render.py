@@ -65,7 +65,7 @@ def _prepare_gl() -> None:
     try:
         from mujoco.rendering.classic import gl_context as glc  # MuJoCo ≥ 3.4
     except ImportError:  # pragma: no cover - older MuJoCo
-        from mujoco import gl_context as glc  # type: ignore[no-redef]
+        from mujoco import gl_context as glc  # type: ignore[no-redef,unused-ignore]
     if getattr(glc, "_MUJOCO_GL", None) != "egl":
         importlib.reload(glc)  # it read MUJOCO_GL (unset) when mujoco was first imported
 
@@ -141,7 +141,7 @@ def _subsample(points: np.ndarray, most: int) -> np.ndarray:
     if len(points) <= most + 1:
         return points
     idx = np.unique(np.linspace(0, len(points) - 1, most + 1).round().astype(int))
-    return points[idx]
+    return np.asarray(points[idx])
 
 
 def add_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba: np.ndarray,

@@ -103,7 +103,7 @@ class TrackingLog:
     @property
     def joint_error(self) -> np.ndarray:
         """θ*(t_k) − θ(t_k) (N, n)."""
-        return self.q_ref - self.q
+        return np.asarray(self.q_ref - self.q)
 
     def __repr__(self) -> str:
         values: dict[str, Any] = {"robot": self.robot_name, "samples": len(self), "n": self.n}

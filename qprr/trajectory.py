@@ -65,15 +65,15 @@ class PiecewiseReference:
 
     def q(self, t: float | np.ndarray) -> np.ndarray:
         """θ*(t), shape (n,) for a scalar t or (len(t), n)."""
-        return self._spline(self._clamp(t))
+        return np.asarray(self._spline(self._clamp(t)))
 
     def qdot(self, t: float | np.ndarray) -> np.ndarray:
         """θ̇*(t), the polynomial's analytic derivative."""
-        return self._d1(self._clamp(t))
+        return np.asarray(self._d1(self._clamp(t)))
 
     def qddot(self, t: float | np.ndarray) -> np.ndarray:
         """θ̈*(t), the second derivative (also clamped to the end values outside the range)."""
-        return self._d2(self._clamp(t))
+        return np.asarray(self._d2(self._clamp(t)))
 
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(θ*(t), θ̇*(t))."""
@@ -183,7 +183,7 @@ class JointTrajectory:
 
     def head(self, k: int) -> JointTrajectory:
         """The first k samples (every per-sample array cut alike)."""
-        cut = {}
+        cut: dict[str, Any] = {}
         for f in fields(self):
             v = getattr(self, f.name)
             if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == self.t.size:
