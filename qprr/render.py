@@ -30,6 +30,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qprr.errors import InputError, QprrError
 from qprr.lie import check_positive
@@ -92,7 +93,7 @@ def _renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer
 # -- frames -----------------------------------------------------------------------------------
 
 
-def _motion(robot: Robot, log_or_qs: Any, times: np.ndarray | None
+def _motion(robot: Robot, log_or_qs: Any, times: ArrayLike | None
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """(t (N,), q (N, n), desired EE positions (M, 3) or None) of what to replay."""
     desired = None
@@ -260,15 +261,15 @@ def _check_trace(trace: Any) -> np.ndarray | None:
 
 def render_video(
     robot: Robot,
-    log_or_qs: TrackingLog | JointTrajectory | np.ndarray,
+    log_or_qs: TrackingLog | JointTrajectory | ArrayLike,
     path: str | os.PathLike[str],
     *,
     fps: float = 30,
     width: int = 640,
     height: int = 480,
-    trace: np.ndarray | None = None,
+    trace: ArrayLike | None = None,
     camera: Any = None,
-    times: np.ndarray | None = None,
+    times: ArrayLike | None = None,
     trail: bool = True,
     shadows: bool = True,
     progress: Callable[[float], Any] | None = None,

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.interpolate import CubicHermiteSpline, PPoly
 
 from qprr.errors import InputError
@@ -57,25 +58,25 @@ class PiecewiseReference:
         """t_end − t_start."""
         return self.t_end - self.t_start
 
-    def _clamp(self, t: float | np.ndarray) -> np.ndarray:
+    def _clamp(self, t: ArrayLike) -> np.ndarray:
         a = np.asarray(t, dtype=np.float64)
         if not np.isfinite(a).all():
             raise InputError("t", "contains NaN or inf; pass finite times.")
         return np.clip(a, self.t_start, self.t_end)
 
-    def q(self, t: float | np.ndarray) -> np.ndarray:
+    def q(self, t: ArrayLike) -> np.ndarray:
         """θ*(t), shape (n,) for a scalar t or (len(t), n)."""
         return np.asarray(self._spline(self._clamp(t)))
 
-    def qdot(self, t: float | np.ndarray) -> np.ndarray:
+    def qdot(self, t: ArrayLike) -> np.ndarray:
         """θ̇*(t), the polynomial's analytic derivative."""
         return np.asarray(self._d1(self._clamp(t)))
 
-    def qddot(self, t: float | np.ndarray) -> np.ndarray:
+    def qddot(self, t: ArrayLike) -> np.ndarray:
         """θ̈*(t), the second derivative (also clamped to the end values outside the range)."""
         return np.asarray(self._d2(self._clamp(t)))
 
-    def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(θ*(t), θ̇*(t))."""
         return self.q(t), self.qdot(t)
 
@@ -98,7 +99,7 @@ class JointSpline(PiecewiseReference):
         qdot: Joint velocities (N, n).
     """
 
-    def __init__(self, t: np.ndarray, q: np.ndarray, qdot: np.ndarray) -> None:
+    def __init__(self, t: ArrayLike, q: ArrayLike, qdot: ArrayLike) -> None:
         t = np.asarray(t, dtype=np.float64)
         q = np.asarray(q, dtype=np.float64)
         qdot = np.asarray(qdot, dtype=np.float64)

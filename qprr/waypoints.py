@@ -20,6 +20,7 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from qprr import lie
@@ -72,7 +73,7 @@ class Waypoints:
             ``"poses[k]"``, the first offending index).
     """
 
-    def __init__(self, t: np.ndarray, poses: np.ndarray, *, pi_tol: float = PI_TOL) -> None:
+    def __init__(self, t: ArrayLike, poses: ArrayLike, *, pi_tol: float = PI_TOL) -> None:
         t = np.asarray(t, dtype=np.float64)
         poses = np.asarray(poses, dtype=np.float64)
         if t.ndim != 1:
@@ -289,14 +290,14 @@ class Waypoints:
         """t_{N−1}, s."""
         return float(self._t[-1])
 
-    def pose(self, t: float | np.ndarray) -> np.ndarray:
+    def pose(self, t: ArrayLike) -> np.ndarray:
         """g(t): the same as a path's ``pose(t)`` (see :meth:`interpolate`).
 
         So that Waypoints go wherever a path does (``track(desired=waypoints)``).
         """
         return self.interpolate(t)
 
-    def interpolate(self, t: float | np.ndarray) -> np.ndarray:
+    def interpolate(self, t: ArrayLike) -> np.ndarray:
         """Pose at any time by the screw motion within its step.
 
         g(t) = g_k e^{τ·log(g_k⁻¹ g_{k+1})}, τ = (t − t_k)/Δt_k ∈ [0, 1] (Lynch & Park §9.2.1,
