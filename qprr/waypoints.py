@@ -196,7 +196,7 @@ class Waypoints:
         R = g[:, :3, :3]
         # r_k: exponential coordinates of R_k, ‖r‖ ≤ π (Lynch & Park eq. 3.58). SciPy's rotvec
         # is used because lie.rotation_log returns 0 for an exact half-turn.
-        r = Rotation.from_matrix(R).as_rotvec()
+        r = Rotation.from_matrix(np.array(R)).as_rotvec()  # copy: SciPy 1.10–1.11 reject read-only
         dt = self._dt[:, None]
         pdot = np.diff(p, axis=0) / dt  # ṗ ≈ (p_{k+1} − p_k)/Δt_k
         w = np.diff(r, axis=0) / dt  # ω̃ = (r_{k+1} − r_k)/Δt_k, ṙ taken as the angular velocity
