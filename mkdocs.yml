@@ -47,6 +47,8 @@ extra_javascript:
 
 nav:
   - Home: index.md
+  - Installation: installation.md
+  - From the notes to the code: notes_to_code.md
   - Theory:
       - Pseudo-inverse variants: theory/variants.md
       - Joint limits: theory/limits.md
@@ -59,4 +61,43 @@ nav:
       - Extending qprr: guide/extending.md
   - QP backends: solvers.md
   - Errors: errors.md
-  - API reference: api.md
+  - Gallery: gallery.md
+  - API reference:
+      - api/index.md
+      - qprr.robot: api/robot.md
+      - qprr.model_info: api/model_info.md
+      - qprr.lie: api/lie.md
+      - qprr.poses: api/poses.md
+      - qprr.variants: api/variants.md
+      - qprr.limits: api/limits.md
+      - qprr.constraints: api/constraints.md
+      - qprr.backends: api/backends.md
+      - qprr.fastpath: api/fastpath.md
+      - qprr.kernel: api/kernel.md
+      - qprr.cross_check: api/cross_check.md
+      - qprr.solution: api/solution.md
+      - qprr.solve: api/solve.md
+      - qprr.stepper: api/stepper.md
+      - qprr.paths: api/paths.md
+      - qprr.timing: api/timing.md
+      - qprr.waypoints: api/waypoints.md
+      - qprr.reference: api/reference.md
+      - qprr.resolved_rate: api/resolved_rate.md
+      - qprr.ik: api/ik.md
+      - qprr.initial: api/initial.md
+      - qprr.trajectory: api/trajectory.md
+      - qprr.track: api/track.md
+      - qprr.actuation: api/actuation.md
+      - qprr.tracklog: api/tracklog.md
+      - qprr.plot: api/plot.md
+      - qprr.render: api/render.md
+      - qprr.records: api/records.md
+      - qprr.reprs: api/reprs.md
+      - qprr.cli: api/cli.md
+      - qprr.demo: api/demo.md
+      - qprr.compare: api/compare.md
+      - qprr.errors: api/errors.md
+      - qprr.validation: api/validation.md
+      - qprr.extras: api/extras.md
+      - qprr.outputs: api/outputs.md
+      - qprr.resources: api/resources.md

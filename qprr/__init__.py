@@ -4,6 +4,8 @@ Data flows one way: model → Jacobian → QP (variant + limits) → solver → 
 integrator → joint trajectory → spline → MuJoCo tracking → logs and plots.
 """
 
+from typing import Any
+
 from qprr import lie
 from qprr.backends import (
     FAST_BACKENDS,
@@ -21,13 +23,16 @@ from qprr.errors import (
     IKError,
     InfeasibleError,
     InputError,
+    MissingDependencyError,
     ModelError,
     NotRigidTransformError,
     QprrError,
+    QprrWarning,
     SingularJacobianError,
     SolverError,
 )
 from qprr.ik import ik, waypoint_ik
+from qprr.initial import initial_configuration
 from qprr.limits import JointLimits
 from qprr.paths import (
     Circle,
@@ -38,6 +43,7 @@ from qprr.paths import (
     PiecewisePath,
     StraightLine,
 )
+from qprr.poses import as_pose, pose
 from qprr.resolved_rate import resolved_rate
 from qprr.robot import Robot, available_models
 from qprr.solve import Solution, solve
@@ -51,14 +57,14 @@ from qprr.waypoints import Waypoints
 __version__ = "0.1.0"
 
 
-def view(*args, **kwargs):
+def view(*args: Any, **kwargs: Any) -> None:
     """Open MuJoCo's interactive passive viewer on a log or trajectory (see qprr.render.view)."""
     from qprr.render import view as _view
 
     return _view(*args, **kwargs)
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     """Load the plotting and rendering modules on first use (``qprr.plot``, ``qprr.render``)."""
     if name in ("plot", "render", "compare", "demo"):
         import importlib
@@ -87,12 +93,14 @@ __all__ = [
     "JointSpline",
     "JointSplineMotion",
     "JointTrajectory",
+    "MissingDependencyError",
     "ModelError",
     "MoorePenrose",
     "NotRigidTransformError",
     "Path",
     "PiecewisePath",
     "QprrError",
+    "QprrWarning",
     "Robot",
     "SaturationError",
     "SaturationWarning",
@@ -108,14 +116,17 @@ __all__ = [
     "Waypoints",
     "Weighted",
     "__version__",
+    "as_pose",
     "available_models",
     "backend",
     "default_backend",
     "fast_backend",
     "get_backend",
     "ik",
+    "initial_configuration",
     "installed_backends",
     "lie",
+    "pose",
     "resolved_rate",
     "solve",
     "time_scaling",

@@ -30,6 +30,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qprr.errors import InputError, QprrError
 from qprr.lie import check_positive
@@ -65,7 +66,7 @@ def _prepare_gl() -> None:
     try:
         from mujoco.rendering.classic import gl_context as glc  # MuJoCo ≥ 3.4
     except ImportError:  # pragma: no cover - older MuJoCo
-        from mujoco import gl_context as glc  # type: ignore[no-redef]
+        from mujoco import gl_context as glc  # type: ignore[no-redef,unused-ignore]
     if getattr(glc, "_MUJOCO_GL", None) != "egl":
         importlib.reload(glc)  # it read MUJOCO_GL (unset) when mujoco was first imported
 
@@ -92,7 +93,7 @@ def _renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer
 # -- frames -----------------------------------------------------------------------------------
 
 
-def _motion(robot: Robot, log_or_qs: Any, times: np.ndarray | None
+def _motion(robot: Robot, log_or_qs: Any, times: ArrayLike | None
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """(t (N,), q (N, n), desired EE positions (M, 3) or None) of what to replay."""
     desired = None
@@ -141,7 +142,7 @@ def _subsample(points: np.ndarray, most: int) -> np.ndarray:
     if len(points) <= most + 1:
         return points
     idx = np.unique(np.linspace(0, len(points) - 1, most + 1).round().astype(int))
-    return points[idx]
+    return np.asarray(points[idx])
 
 
 def add_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba: np.ndarray,
@@ -184,19 +185,32 @@ def add_sphere(scene: mujoco.MjvScene, pos: np.ndarray, rgba: np.ndarray,
 
 
 def default_camera(model: mujoco.MjModel, points: np.ndarray | None = None) -> mujoco.MjvCamera:
-    """A free camera looking at the workspace: lookat between the model's ``statistic`` centre
-    and the centre of ``points`` (the motion's end-effector positions), distance ≈ 2 m.
+    """A free camera framed on the motion's workspace.
+
+    With ``points`` (the desired path and the end-effector positions) the camera looks at the
+    centre of their bounding box from the side (perpendicular to the base → path direction,
+    so the arm does not stand between the camera and the path), 35° from above, at the
+    distance where that box fills about half the frame height (at least 0.7 m). Without
+    points it shows the whole model (its ``statistic`` centre and extent).
     """
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    centre = np.array(model.stat.center, dtype=np.float64)
-    if points is not None and len(points):
-        lo, hi = np.min(points, axis=0), np.max(points, axis=0)
-        centre = 0.5 * (centre + 0.5 * (lo + hi))
+    cam.elevation = -35.0
+    if points is None or not len(points):
+        cam.lookat[:] = np.array(model.stat.center, dtype=np.float64)
+        cam.distance = float(np.clip(1.4 * model.stat.extent, 1.6, 3.5))
+        cam.azimuth = 135.0
+        return cam
+    pts = np.asarray(points, dtype=np.float64)
+    lo, hi = np.min(pts, axis=0), np.max(pts, axis=0)
+    centre = 0.5 * (lo + hi)
     cam.lookat[:] = centre
-    cam.distance = float(np.clip(1.4 * model.stat.extent, 1.6, 3.5))
-    cam.azimuth = 135.0
-    cam.elevation = -25.0
+    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.1)
+    half_fov = np.radians(float(model.vis.global_.fovy)) / 2.0
+    cam.distance = max(0.7, radius / np.tan(half_fov) / 0.5)
+    # Look from beyond the path back towards the base (world origin) in the horizontal plane.
+    away = centre[:2] if np.linalg.norm(centre[:2]) > 1e-6 else np.array([1.0, 0.0])
+    cam.azimuth = float(np.degrees(np.arctan2(-away[1], -away[0]))) + 90.0
     return cam
 
 
@@ -247,15 +261,15 @@ def _check_trace(trace: Any) -> np.ndarray | None:
 
 def render_video(
     robot: Robot,
-    log_or_qs: TrackingLog | JointTrajectory | np.ndarray,
+    log_or_qs: TrackingLog | JointTrajectory | ArrayLike,
     path: str | os.PathLike[str],
     *,
     fps: float = 30,
     width: int = 640,
     height: int = 480,
-    trace: np.ndarray | None = None,
+    trace: ArrayLike | None = None,
     camera: Any = None,
-    times: np.ndarray | None = None,
+    times: ArrayLike | None = None,
     trail: bool = True,
     shadows: bool = True,
     progress: Callable[[float], Any] | None = None,
@@ -277,7 +291,8 @@ def render_video(
         trace: Desired end-effector positions (M, 3) drawn as a green line. None → the log's
             ``pose_desired`` (else its planned FK), or the trajectory's ``pose_desired``; an
             empty array draws none.
-        camera: None (a free camera on the workspace, ≈ 2 m away), a dict overriding
+        camera: None (a free camera framed on the path, see :func:`default_camera`), a dict
+            overriding
             ``lookat``/``distance``/``azimuth``/``elevation`` of that camera, a model camera
             name or id, or an ``mujoco.MjvCamera``.
         times: Sample times (N,) for an array of configurations.
@@ -325,7 +340,7 @@ def render_video(
     shown = mujoco.MjvOption()
     if model.ngeom and np.all(model.geom_group >= 3):  # e.g. a Menagerie arm without meshes
         shown.geomgroup[:] = 1  # draw its collision geoms rather than nothing
-    line_px = max(1.0, round(min(width, height) / 160.0))  # ≈ 3 px at 640×480
+    line_px = max(2.0, round(min(width, height) / 100.0))  # ≈ 5 px at 640×480
     out.parent.mkdir(parents=True, exist_ok=True)
     renderer = _renderer(model, int(width), int(height))
     try:

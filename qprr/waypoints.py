@@ -20,6 +20,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from qprr import lie
@@ -50,7 +51,7 @@ class Waypoints:
             ``"poses[k]"``, the first offending index).
     """
 
-    def __init__(self, t: np.ndarray, poses: np.ndarray, *, pi_tol: float = PI_TOL) -> None:
+    def __init__(self, t: ArrayLike, poses: ArrayLike, *, pi_tol: float = PI_TOL) -> None:
         t = np.asarray(t, dtype=np.float64)
         poses = np.asarray(poses, dtype=np.float64)
         if t.ndim != 1:
@@ -173,7 +174,7 @@ class Waypoints:
         R = g[:, :3, :3]
         # r_k: exponential coordinates of R_k, ‖r‖ ≤ π (Lynch & Park eq. 3.58). SciPy's rotvec
         # is used because lie.rotation_log returns 0 for an exact half-turn.
-        r = Rotation.from_matrix(R).as_rotvec()
+        r = Rotation.from_matrix(np.array(R)).as_rotvec()  # copy: SciPy 1.10–1.11 reject read-only
         dt = self._dt[:, None]
         pdot = np.diff(p, axis=0) / dt  # ṗ ≈ (p_{k+1} − p_k)/Δt_k
         w = np.diff(r, axis=0) / dt  # ω̃ = (r_{k+1} − r_k)/Δt_k, ṙ taken as the angular velocity
@@ -257,7 +258,24 @@ class Waypoints:
             raise InputError("t", "contains NaN or inf; pass finite times.")
         return np.clip(a, self._t[0], self._t[-1])
 
-    def interpolate(self, t: float | np.ndarray) -> np.ndarray:
+    @property
+    def t_start(self) -> float:
+        """t_0, s (as a path's ``t_start``)."""
+        return float(self._t[0])
+
+    @property
+    def t_end(self) -> float:
+        """t_{N−1}, s."""
+        return float(self._t[-1])
+
+    def pose(self, t: ArrayLike) -> np.ndarray:
+        """g(t): the same as a path's ``pose(t)`` (see :meth:`interpolate`).
+
+        So that Waypoints go wherever a path does (``track(desired=waypoints)``).
+        """
+        return self.interpolate(t)
+
+    def interpolate(self, t: ArrayLike) -> np.ndarray:
         """Pose at any time by the screw motion within its step.
 
         g(t) = g_k e^{τ·log(g_k⁻¹ g_{k+1})}, τ = (t − t_k)/Δt_k ∈ [0, 1] (Lynch & Park §9.2.1,

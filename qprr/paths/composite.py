@@ -149,7 +149,9 @@ class PiecewisePath(Path):
         return self.segments[i].spatial_twist(tl)
 
     def __repr__(self) -> str:
-        return f"PiecewisePath({list(self.segments)!r})"
+        kinds = [type(s).__name__ for s in self.segments]
+        text = ", ".join(kinds) if len(kinds) <= 4 else f"{kinds[0]}, ... ({len(kinds)} segments)"
+        return f"PiecewisePath([{text}], duration={self.duration:.6g})"
 
 
 # ---------------------------------------------------------------------- joint space

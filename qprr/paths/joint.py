@@ -28,6 +28,10 @@ class _JointMotion(ABC):
         """t_end − t_start, s."""
         return self.t_end - self.t_start
 
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(n={self.n}, t=[{self.t_start:.6g}, {self.t_end:.6g}], "
+                f"method={self._method!r})")
+
     def _clamp(self, t: float | np.ndarray) -> np.ndarray:
         a = np.asarray(t, dtype=np.float64)
         if not np.all(np.isfinite(a)):

@@ -237,7 +237,8 @@ class Circle(Path):
         return np.concatenate([R.T @ pdot, w_b])
 
     def __repr__(self) -> str:
-        return (f"Circle(center={self.center.tolist()}, radius={self.radius:g}, "
+        center = [round(float(c), 4) for c in self.center]
+        return (f"Circle(center={center}, radius={self.radius:.4g}, "
                 f"duration={self.duration:g}, orientation={self.orientation!r}, "
                 f"turns={self.turns:g})")
 
