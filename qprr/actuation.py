@@ -38,7 +38,7 @@ from qprr.errors import InputError, ModelError, QprrError
 from qprr.robot import Robot
 
 if TYPE_CHECKING:
-    from qprr.track import TrackingLog
+    from qprr.tracklog import TrackingLog
 
 ACTUATIONS = ("auto", "motors", "applied")
 FEEDFORWARDS = (None, "bias", "inverse_dynamics")

@@ -92,7 +92,7 @@ def ik(
 def waypoint_ik(
     robot: Robot,
     motion: Any,
-    q0: np.ndarray,
+    q0: np.ndarray | None,
     variant: Variant | None = None,
     *,
     dt: float | None = None,
@@ -109,7 +109,8 @@ def waypoint_ik(
     Args:
         robot: The manipulator.
         motion: :class:`~qprr.waypoints.Waypoints` or a path (sampled every ``dt``).
-        q0: Seed of the first IK (n,); each later IK is seeded with the previous solution.
+        q0: Seed of the first IK (n,), or None to start from IK(g*(t₀)) solved from
+            ``robot.home``; each later IK is seeded with the previous solution.
         variant: Pseudo-inverse for θ̇*(t_k) (default ``Damped(rho=1e-4)``).
         dt: Sample step for a path.
         twist: How ξ_k is obtained (``"log"``, ``"naive"``, ``"exact"``), see
@@ -131,7 +132,7 @@ def waypoint_ik(
     ref = motion_reference(motion, dt, twist, frame)
     backend = trajectory_backend(solver)
     rates = RateField(robot, ref, variant, frame, limits, 0.0, backend, "raise")
-    q = robot.check_q(q0, "q0")
+    q = robot.check_q(robot.home if q0 is None else q0, "q0")  # None: the first IK from home
     qs: list[np.ndarray] = []
     diags: list[tuple[np.ndarray, float, int, float]] = []
     failure: QprrError | None = None

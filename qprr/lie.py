@@ -9,14 +9,44 @@ below 1e-5 rad; both are tested against independent references in ``tests/test_l
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from qprr.errors import NotRigidTransformError
-from qprr.poses import as_pose
-from qprr.validation import check_finite, check_positive, check_vector
+from qprr.errors import InputError, NotRigidTransformError
+from qprr.validation import check_finite, check_positive, check_vector, real_array
 
 #: Default tolerance on ‖RᵀR − I‖, |det R − 1| and the last row of a pose.
 RIGID_TOL = 1e-6
+
+
+def as_pose(obj: Any, name: str = "pose") -> np.ndarray:
+    """The 4×4 float64 array of a pose-like object (not yet checked for rigidity).
+
+    Accepted: array-likes of shape (4, 4); objects with ``as_matrix()`` (``mink.SE3``),
+    ``.A`` (spatialmath ``SE3``) or ``.homogeneous`` (pinocchio ``SE3``).
+
+    Raises:
+        NotRigidTransformError: ``obj`` is none of these (the message says what is accepted).
+    """
+    if isinstance(obj, np.ndarray):
+        return real_array(obj, name)
+    value = obj
+    as_matrix = getattr(obj, "as_matrix", None)
+    if callable(as_matrix):
+        value = as_matrix()
+    elif hasattr(obj, "A") and not isinstance(obj, list | tuple):
+        value = obj.A
+    elif hasattr(obj, "homogeneous"):
+        value = obj.homogeneous
+    try:
+        return real_array(value, name)
+    except InputError as err:
+        raise NotRigidTransformError(
+            name, f"cannot read a pose from a {type(obj).__name__}; pass a 4×4 matrix, "
+            "qprr.pose(position, quat=/rpy=/R=), or an object with as_matrix() (mink.SE3) "
+            "or .A (spatialmath.SE3).") from err
+
 
 
 def check_pose(g: np.ndarray, name: str = "pose", tol: float = RIGID_TOL) -> np.ndarray:
@@ -196,6 +226,7 @@ def body_error(g: np.ndarray, g_target: np.ndarray) -> np.ndarray:
 __all__ = [
     "RIGID_TOL",
     "adjoint",
+    "as_pose",
     "body_error",
     "check_finite",
     "check_pose",

@@ -11,12 +11,11 @@ behind every qprr function that takes a pose, calls it.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from qprr.errors import InputError, NotRigidTransformError
+from qprr.errors import InputError
+from qprr.lie import as_pose, check_pose
 
 
 def _vector(value: ArrayLike, size: int, name: str) -> NDArray[np.float64]:
@@ -99,38 +98,8 @@ def pose(position: ArrayLike = (0.0, 0.0, 0.0), *, quat: ArrayLike | None = None
         if rot.shape != (3, 3):
             raise InputError("R", f"expected a 3×3 rotation matrix, got shape {rot.shape}.")
         g[:3, :3] = rot
-        from qprr.lie import check_pose
-
         check_pose(g, "R")
     return g
-
-
-def as_pose(obj: Any, name: str = "pose") -> NDArray[np.float64]:
-    """The 4×4 float64 array of a pose-like object (not yet checked for rigidity).
-
-    Accepted: array-likes of shape (4, 4); objects with ``as_matrix()`` (``mink.SE3``),
-    ``.A`` (spatialmath ``SE3``) or ``.homogeneous`` (pinocchio ``SE3``).
-
-    Raises:
-        NotRigidTransformError: ``obj`` is none of these (the message says what is accepted).
-    """
-    if isinstance(obj, np.ndarray):
-        return np.asarray(obj, dtype=np.float64)
-    value = obj
-    as_matrix = getattr(obj, "as_matrix", None)
-    if callable(as_matrix):
-        value = as_matrix()
-    elif hasattr(obj, "A") and not isinstance(obj, list | tuple):
-        value = obj.A
-    elif hasattr(obj, "homogeneous"):
-        value = obj.homogeneous
-    try:
-        return np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise NotRigidTransformError(
-            name, f"cannot read a pose from a {type(obj).__name__}; pass a 4×4 matrix, "
-            "qprr.pose(position, quat=/rpy=/R=), or an object with as_matrix() (mink.SE3) "
-            "or .A (spatialmath.SE3).") from err
 
 
 __all__ = ["as_pose", "pose", "quat_to_rotation", "rpy_to_rotation"]

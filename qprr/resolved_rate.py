@@ -17,11 +17,13 @@ from functools import partial
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from qprr.backends import Backend, trajectory_backend
 from qprr.constraints import Constraint, configuration_box
 from qprr.errors import QprrError, SolverError
+from qprr.initial import initial_configuration
 from qprr.kernel import as_constraints, euler
 from qprr.limits import JointLimits
 from qprr.reference import RateField, Reference, assemble_trajectory, motion_reference
@@ -38,7 +40,7 @@ TWISTS = ("log", "naive", "exact")
 def resolved_rate(
     robot: Robot,
     motion: Any,
-    q0: np.ndarray,
+    q0: ArrayLike | None,
     variant: Variant,
     *,
     dt: float | None = None,
@@ -53,6 +55,7 @@ def resolved_rate(
     rtol: float = 1e-8,
     atol: float = 1e-10,
     progress: Callable[[float], None] | None = None,
+    strict: bool = False,
 ) -> JointTrajectory:
     """Plan a joint trajectory by resolved rate: integrate θ̇ = J^†(θ) ξ(t).
 
@@ -60,7 +63,10 @@ def resolved_rate(
         robot: The manipulator.
         motion: A continuous path (``StraightLine``, ``Circle``, ``FunctionPath``, ...), sampled
             every ``dt``, or :class:`~qprr.waypoints.Waypoints` (their own times when dt is None).
-        q0: Initial configuration (n,); g(q0) should be near g*(t_0).
+        q0: Initial configuration (n,), or None for θ(t₀) = IK(g*(t₀)) solved from
+            ``robot.home``, as the notes say (:func:`qprr.initial.initial_configuration`). A
+            q0 whose pose is more than 1 mm or 1 mrad off g*(t₀) is warned about
+            (:class:`qprr.QprrWarning`), or refused with ``strict=True``.
         variant: The pseudo-inverse (``MoorePenrose()``, ``Damped(rho=...)``, ...).
         dt: Sample step (s); required for a path.
         integrator: ``"euler"`` (θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k), ``"rk4"`` (classical
@@ -86,6 +92,7 @@ def resolved_rate(
         rtol: Relative tolerance of ``"rk45"``.
         atol: Absolute tolerance of ``"rk45"``.
         progress: Optional callable receiving the fraction of samples done (for a progress bar).
+        strict: Refuse (InputError) rather than warn about a q0 off g*(t₀).
 
     Returns:
         A :class:`~qprr.trajectory.JointTrajectory` with θ_k, θ̇_k, task errors against g*(t_k),
@@ -104,6 +111,9 @@ def resolved_rate(
         dt = check_positive(dt, "dt", "s")
     constraints = as_constraints(limits, robot.n)
     box = configuration_box(constraints)
+    if hasattr(motion, "pose") and hasattr(motion, "t_start"):  # task-space paths, Waypoints
+        q0 = initial_configuration(robot, motion.pose(motion.t_start), q0, strict=strict,
+                                   limits=limits, solver=solver)
     q0 = robot.check_q(q0, "q0")
     for c in constraints:
         q0 = c.check_configuration(q0)
