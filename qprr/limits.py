@@ -20,6 +20,7 @@ import numpy as np
 
 from qprr.constraints import Constraint
 from qprr.errors import InfeasibleError, InputError
+from qprr.reprs import short_repr
 from qprr.validation import check_positive, check_scalar, frozen, real_array
 
 if TYPE_CHECKING:
@@ -29,7 +30,7 @@ if TYPE_CHECKING:
 POSITION_SLACK = 1e-9
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class JointLimits(Constraint):
     """Joint position limits (and optionally velocity limits) for the QP.
 
@@ -77,6 +78,9 @@ class JointLimits(Constraint):
             if isinstance(self.names, str) or len(self.names) != n:
                 raise InputError("names", f"expected {n} joint names, got {self.names!r}.")
             object.__setattr__(self, "names", tuple(str(x) for x in self.names))
+
+    def __repr__(self) -> str:
+        return short_repr(self, ["n", "q_min", "q_max", "qdot_max", "gain"])
 
     @classmethod
     def from_robot(cls, robot: Robot, *, velocity: bool = True, gain: float = 0.95) -> JointLimits:

@@ -21,6 +21,7 @@ import numpy as np
 from qprr import model_info as mi
 from qprr.errors import InputError, ModelError
 from qprr.lie import check_finite, check_vector
+from qprr.reprs import short_repr
 from qprr.resources import models_dir as _models_dir
 from qprr.validation import check_frame
 
@@ -47,7 +48,7 @@ def _index(adr: np.ndarray) -> slice | np.ndarray:
     return adr
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, repr=False)
 class Robot:
     """A serial manipulator loaded from MJCF or URDF; hinge and slide joints are planned.
 
@@ -105,6 +106,11 @@ class Robot:
     inertia: np.ndarray = field(init=False, repr=False)
     bandwidth: float = field(init=False)
     home: np.ndarray = field(init=False, repr=False)
+
+    def __repr__(self) -> str:
+        return short_repr(self, {"name": self.name, "n": self.n, "ee": self.ee,
+                                 "ee_kind": self.ee_kind, "home": self.home_source,
+                                 "path": str(self.path) if self.path else None})
 
     def __post_init__(self) -> None:
         m = self.model
