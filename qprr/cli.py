@@ -193,11 +193,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from qprr.extras import check
 
     check(("joblib", "tqdm"), "qprr compare")
-    if getattr(args, "out", None):
-        from qprr.outputs import check_output_path
-
-        check_output_path(args.out, "--out", folder=True)
-    from qprr.compare import main as compare_main
+    from qprr.compare import main as compare_main  # checks --out before any work
 
     return int(compare_main(args))
 

@@ -47,6 +47,8 @@ def check_output_path(path: str | os.PathLike[str], name: str,
         raise InputError(name, f"{str(out)!r} is a file, expected a folder.")
     parent = out.parent if str(out.parent) else Path(".")
     target = out if folder and out.is_dir() else parent
+    if target.exists() and not target.is_dir():
+        raise InputError(name, f"{str(target)!r} is a file, not a folder; choose another path.")
     if not target.is_dir():
         raise InputError(name, f"folder {str(target)!r} does not exist; create it first "
                                f"(mkdir -p {target}) or choose another path.")

@@ -11,7 +11,6 @@ import json
 import math
 import os
 import platform
-import tempfile
 from collections import Counter, defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict
@@ -29,7 +28,7 @@ from qprr.compare.config import (
 )
 from qprr.compare.metrics import refusals, summarize
 from qprr.compare.plot import plot_runtime_vs_error
-from qprr.errors import InputError
+from qprr.outputs import check_output_path
 
 CSV_COLUMNS: tuple[str, ...] = (
     # qpbenchmark's columns, in its order
@@ -108,32 +107,14 @@ def machine_info() -> dict[str, str]:
 
 
 def check_output_dir(out_dir: str | os.PathLike[str]) -> Path:
-    """Make sure :func:`write_report` can write into ``out_dir``, before any work.
-
-    ``out_dir`` is created if missing (its parent must exist) and a file is created and
-    removed in it.
+    """Make sure :func:`write_report` can write into ``out_dir``, before any work: the one
+    output check of qprr (:func:`qprr.outputs.check_output_path`, as a folder: its parent must
+    exist, nothing is created).
 
     Raises:
         InputError: ``out_dir`` is a file, its parent does not exist, or it is not writable.
     """
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InputError("out", f"{out} exists and is not a directory; choose another --out.")
-    parent = out.absolute().parent
-    if not out.exists() and not parent.is_dir():
-        raise InputError("out", f"the parent directory {parent} of {out} does not exist (or is "
-                                "not a directory); create it or choose another --out.")
-    created = not out.exists()
-    try:
-        out.mkdir(exist_ok=True)
-        with tempfile.TemporaryFile(dir=out):
-            pass
-    except OSError as err:
-        if created and out.is_dir():
-            out.rmdir()
-        raise InputError("out", f"cannot write into {out} ({err.strerror or err}); choose "
-                                "another --out.") from err
-    return out
+    return check_output_path(out_dir, "--out", folder=True)
 
 
 def write_report(rows: Sequence[dict[str, Any]], out_dir: str | os.PathLike[str],

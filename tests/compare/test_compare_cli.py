@@ -40,7 +40,7 @@ def test_an_unknown_solver_is_refused_before_any_work(tmp_path: Path) -> None:
 def test_an_unusable_out_is_refused_before_any_work(tmp_path: Path, where: str) -> None:
     (tmp_path / "file").write_text("not a directory", encoding="utf-8")
     line = _refused(run_qprr("compare", "--quick", "--out", str(tmp_path / where),
-                             cwd=tmp_path), "out")
+                             cwd=tmp_path), "--out")
     assert str(tmp_path) in line and "--out" in line
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 

@@ -88,15 +88,17 @@ def test_fallbacks_are_counted_per_backend() -> None:
     assert stats["fallback_solvers"] == {"daqp": 2, "quadprog": 1}
 
 
-def test_output_dir_is_checked_and_created(tmp_path: Path) -> None:
-    out = compare.check_output_dir(tmp_path / "new")
-    assert out.is_dir() and not any(out.iterdir())
+def test_output_dir_is_checked_before_any_work(tmp_path: Path) -> None:
+    out = compare.check_output_dir(tmp_path / "new")  # a new folder in an existing one: fine
+    assert out == tmp_path / "new" and not out.exists()  # nothing is written by the check
+    out.mkdir()
     assert compare.check_output_dir(out) == out  # an existing directory is fine
+    assert not any(out.iterdir())
     (tmp_path / "file").write_text("x", encoding="utf-8")
-    for bad, match in ((tmp_path / "file", "not a directory"),
-                       (tmp_path / "file" / "out", "does not exist"),
+    for bad, match in ((tmp_path / "file", "is a file, expected a folder"),
+                       (tmp_path / "file" / "out", "is a file, not a folder"),
                        (tmp_path / "missing" / "out", "does not exist")):
         with pytest.raises(qprr.InputError, match=match) as info:
             compare.check_output_dir(bad)
-        assert info.value.argument == "out"
+        assert info.value.argument == "--out"
     assert not (tmp_path / "missing").exists()
