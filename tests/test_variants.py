@@ -18,6 +18,7 @@ import scipy.optimize
 from helpers import examples, hsettings, robot, tol_for
 from hypothesis import given
 from hypothesis import strategies as st
+from kernel_helpers import spd
 
 import qprr
 
@@ -732,3 +733,48 @@ def test_cross_check_is_accurate_below_the_rank_threshold():
     assert close(x, ref, 1e-9)
     sol = qprr.solve(J, xi, qprr.MoorePenrose(), solver="daqp")
     assert close(sol.qdot, ref, 1e-8)
+
+
+# --- closed_form_batch: K problems at a time equal the one-problem closed form ------------
+
+
+def _stack(rng: np.random.Generator, K: int, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    J = rng.standard_normal((K, m, n))
+    return J, rng.standard_normal((K, m))
+
+
+BATCH_VARIANTS = [
+    ("mp", lambda n: qprr.MoorePenrose(), [(6, 7), (6, 6), (6, 3)]),
+    ("weighted", lambda n: qprr.Weighted(W=spd(n)), [(6, 7), (6, 6), (6, 3)]),
+    ("damped", lambda n: qprr.Damped(rho=0.1), [(6, 7), (6, 6), (6, 3)]),
+    ("damped_wx", lambda n: qprr.Damped(rho=0.1, Wx=np.linspace(1, 2, 6)), [(6, 7), (6, 3)]),
+    ("damped_weighted", lambda n: qprr.DampedWeighted(W=spd(n), rho=0.2), [(6, 7), (6, 3)]),
+    ("damped_rho0", lambda n: qprr.Damped(rho=0.0), [(6, 7)]),
+]
+
+
+@pytest.mark.parametrize(("label", "factory", "shapes"), BATCH_VARIANTS,
+                         ids=[b[0] for b in BATCH_VARIANTS])
+def test_closed_form_batch_equals_the_loop(label, factory, shapes):
+    rng = np.random.default_rng(len(label))
+    for m, n in shapes:
+        v = factory(n)
+        J, xi = _stack(rng, 5, m, n)
+        batch = v.closed_form_batch(J, xi)
+        loop = np.array([v.closed_form(J[k], xi[k]) for k in range(5)])
+        assert batch.shape == (5, n)
+        np.testing.assert_allclose(batch, loop, rtol=0, atol=1e-12 * max(1, np.abs(loop).max()))
+        assert v.closed_form_batch(J[:0], xi[:0]).shape == (0, n)
+
+
+def test_damped_rho_zero_on_a_tall_jacobian():
+    r = robot("planar3r")
+    J = r.jacobian(r.home + 0.3)
+    assert J.shape == (6, 3)
+    xi = J @ np.array([0.1, -0.2, 0.3]) + 0.01
+    lsq = np.linalg.lstsq(J, xi, rcond=None)[0]
+    v = qprr.Damped(rho=0.0)
+    batch = v.closed_form_batch(np.stack([J, J]), np.stack([xi, -xi]))
+    np.testing.assert_allclose(batch, [lsq, -lsq], atol=1e-12)
+    np.testing.assert_allclose(v.closed_form(J, xi), lsq, atol=1e-12)
+    np.testing.assert_allclose(qprr.solve(J, xi, v).qdot, lsq, atol=1e-9)

@@ -1,5 +1,7 @@
-"""Joint limits as box constraints, and qprr.solve: bounds, active sets, the free-joint
-cross-check, infeasibility, solver errors, the cross-check policy and the Solution fields.
+"""qprr.solve (qprr/solve.py) under joint limits: bounds never exceeded, optimal answers, active
+sets, infeasibility, argument errors, the cross-check policy and the Solution fields; and the
+documentation's quotes of the code constants. (JointLimits itself: test_limits.py; the kernel's
+failure policy: test_kernel.py.)
 
 Optimality under bounds is verified here with the problem's own KKT conditions, written out in
 this file (QP matrices, restricted solve, multiplier signs), not with qprr's cross-check code.
@@ -16,6 +18,7 @@ import scipy.optimize
 from helpers import examples, hsettings, robot, tol_for
 from hypothesis import given
 from hypothesis import strategies as st
+from kernel_helpers import reference_bounds
 
 import qprr
 from qprr.backends import EXACT_BACKENDS
@@ -24,13 +27,6 @@ BACKENDS = qprr.installed_backends()
 ITERATIVE = [b for b in BACKENDS if b not in EXACT_BACKENDS]
 SHAPES = [(6, 7), (3, 5), (6, 6), (6, 3)]
 KINDS = ["moore_penrose", "weighted", "damped", "damped_weighted"]
-
-
-
-
-
-
-
 
 
 # --- random problems ----------------------------------------------------------------------
@@ -71,13 +67,6 @@ def qp_matrices(kind: str, J: np.ndarray, xi: np.ndarray, W: np.ndarray, rho: fl
             return Wj, np.zeros(n), J, xi
         return J.T @ J, -J.T @ xi, None, None
     return J.T @ J + rho**2 * Wj, -J.T @ xi, None, None
-
-
-def reference_bounds(q_min, q_max, qdot_max, gain, q, dt):
-    """max(−q̇max, γ(q_min − q)/dt) ≤ θ̇ ≤ min(q̇max, γ(q_max − q)/dt)."""
-    lb = np.maximum(-qdot_max, gain * (q_min - q) / dt)
-    ub = np.minimum(qdot_max, gain * (q_max - q) / dt)
-    return lb, ub
 
 
 class Boxed:
@@ -171,124 +160,6 @@ def kkt_check(p: Boxed, sol: qprr.Solution, tol: float) -> None:
     if check_signs:
         assert np.all(g[at_lower] >= -gs), ("lower-bound multipliers", g[at_lower])
         assert np.all(g[at_upper] <= gs), ("upper-bound multipliers", g[at_upper])
-
-
-# --- JointLimits ----------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("name", ["panda", "ur5e", "planar3r"])
-def test_from_robot(name):
-    r = robot(name)
-    lim = qprr.JointLimits.from_robot(r)
-    np.testing.assert_array_equal(lim.q_min, r.q_min)
-    np.testing.assert_array_equal(lim.q_max, r.q_max)
-    np.testing.assert_array_equal(lim.qdot_max, r.qdot_max)
-    assert lim.n == r.n
-    assert list(lim.names) == r.joint_names
-    assert lim.gain == 0.95
-    assert lim.joint_name(0) == r.joint_names[0]
-    assert qprr.JointLimits.from_robot(r, velocity=False).qdot_max is None
-    assert qprr.JointLimits.from_robot(r, gain=0.5).gain == 0.5
-
-
-def test_constructor_validation():
-    ones = np.ones(3)
-    with pytest.raises(qprr.InputError, match="q_min > q_max"):
-        qprr.JointLimits(ones, -ones)
-    with pytest.raises(qprr.InputError):
-        qprr.JointLimits(np.ones(3), np.ones(4))
-    with pytest.raises(qprr.InputError, match="NaN"):
-        qprr.JointLimits(np.array([np.nan, 0, 0]), ones)
-    for gain in (0.0, -0.1, 1.5, np.nan):
-        with pytest.raises(qprr.InputError, match="gain"):
-            qprr.JointLimits(-ones, ones, gain=gain)
-    for qd in (0.0, -1.0, np.array([1.0, 0.0, 1.0]), np.nan):
-        with pytest.raises(qprr.InputError, match="qdot_max"):
-            qprr.JointLimits(-ones, ones, qd)
-    with pytest.raises(qprr.InputError, match="names"):
-        qprr.JointLimits(-ones, ones, names=["a", "b"])
-    lim = qprr.JointLimits(-ones, ones, 2.0)  # scalar velocity limit broadcasts
-    np.testing.assert_array_equal(lim.qdot_max, [2.0, 2.0, 2.0])
-    assert lim.joint_name(1) == "joint 1"
-
-
-@hsettings(60)
-@given(
-    name=st.sampled_from(["panda", "ur5e", "planar3r"]),
-    seed=st.integers(0, 2**32 - 1),
-    dt=st.floats(1e-4, 0.1),
-    gain=st.floats(0.01, 1.0),
-    velocity=st.booleans(),
-)
-def test_bounds_formula(name, seed, dt, gain, velocity):
-    r = robot(name)
-    rng = np.random.default_rng(seed)
-    q = r.random_configuration(rng)
-    k = rng.integers(r.n)
-    q[k] = r.q_max[k] if rng.random() < 0.5 else r.q_min[k]  # a joint exactly at a limit
-    lim = qprr.JointLimits.from_robot(r, velocity=velocity, gain=gain)
-    lb, ub = lim.bounds(q, dt)
-    qd = r.qdot_max if velocity else np.full(r.n, np.inf)
-    lb_ref, ub_ref = reference_bounds(r.q_min, r.q_max, qd, gain, q, dt)
-    np.testing.assert_allclose(lb, lb_ref, rtol=1e-14, atol=0)
-    np.testing.assert_allclose(ub, ub_ref, rtol=1e-14, atol=0)
-    assert np.all(lb <= 0.0) and np.all(ub >= 0.0)  # θ̇ = 0 is always allowed
-    # Any θ̇ in the box keeps an Euler step inside the limits.
-    x = rng.uniform(lb, ub)
-    assert r.within_limits(q + dt * x, tol=1e-12)
-    assert r.within_limits(q + dt * lb, tol=1e-12) and r.within_limits(q + dt * ub, tol=1e-12)
-
-
-def test_velocity_only_limits_need_no_configuration():
-    lim = qprr.JointLimits(np.full(3, -np.inf), np.full(3, np.inf), [1.0, 2.0, 3.0])
-    lb, ub = lim.bounds()
-    np.testing.assert_array_equal(lb, [-1.0, -2.0, -3.0])
-    np.testing.assert_array_equal(ub, [1.0, 2.0, 3.0])
-
-
-def test_position_limits_need_q_and_dt():
-    r = robot("planar3r")
-    lim = qprr.JointLimits.from_robot(r)
-    J = r.jacobian(r.home)
-    for kwargs in ({}, {"q": r.home}, {"dt": 0.01}):
-        with pytest.raises(qprr.InputError, match="q/dt"):
-            qprr.solve(J, np.zeros(6), qprr.Damped(), limits=lim, **kwargs)
-    with pytest.raises(qprr.InputError, match="q"):
-        qprr.solve(J, np.zeros(6), qprr.Damped(), limits=lim, q=np.zeros(4), dt=0.01)
-    with pytest.raises(qprr.InputError, match="limits"):
-        qprr.solve(J, np.zeros(6), qprr.Damped(), limits=qprr.JointLimits.from_robot(robot("ur5e")),
-                   q=r.home, dt=0.01)
-
-
-@pytest.mark.parametrize("bad", [np.nan, np.inf])
-def test_nonfinite_q_with_limits_raises_input_error(bad):
-    r = robot("panda")
-    q = r.home.copy()
-    q[0] = bad
-    with pytest.raises(qprr.InputError) as info:
-        qprr.solve(r.jacobian(r.home), 0.1 * np.ones(6), qprr.Damped(),
-                   limits=qprr.JointLimits.from_robot(r), q=q, dt=0.01)
-    assert info.value.argument == "q"
-
-
-def test_q_outside_limits_raises_infeasible_with_joint_names():
-    r = robot("panda")
-    lim = qprr.JointLimits.from_robot(r)
-    q = r.home.copy()
-    q[3] = 0.5  # joint4 ∈ [-3.0718, -0.0698]
-    q[5] = -1.0  # joint6 ∈ [-0.0175, 3.7525]
-    with pytest.raises(qprr.InfeasibleError) as info:
-        qprr.solve(r.jacobian(r.home), 0.1 * np.ones(6), qprr.Damped(), limits=lim, q=q, dt=0.01)
-    err = info.value
-    assert err.joints == ["joint4", "joint6"]
-    np.testing.assert_array_equal(err.values, [0.5, -1.0])
-    assert "joint4" in str(err) and "joint6" in str(err)
-    assert isinstance(err, qprr.QprrError)
-    # Round-off beyond a limit (below the slack) is accepted, and clipped.
-    q = r.home.copy()
-    q[0] = r.q_max[0] + 1e-12
-    lb, ub = lim.bounds(q, 0.01)
-    assert ub[0] == 0.0 and lb[0] < 0.0
 
 
 # --- solutions under limits: every backend --------------------------------------------------
@@ -397,46 +268,6 @@ def test_iterative_backend_regressions_with_limits(case, backend):
 
 
 # --- errors ---------------------------------------------------------------------------------
-
-
-class _FailingBackend(qprr.Backend):
-    """A backend that always fails, to test how solve() reports a solver failure."""
-
-    name = "always_fails"
-
-    def __init__(self) -> None:
-        self.settings = {}
-
-    def solve(self, P, q, A, b, lb, ub, initvals=None):
-        raise qprr.SolverError(self.name, "failed on purpose")
-
-
-@pytest.mark.parametrize("variant", [qprr.MoorePenrose(), qprr.Weighted()], ids=["mp", "weighted"])
-def test_solver_failure_on_a_least_squares_qp_is_a_solver_error(variant):
-    r = robot("planar3r")
-    J = r.jacobian(r.home)
-    xi = np.array([0.1, 0.2, 0.05, 0.0, 0.0, 0.3])  # v_z ≠ 0: Jθ̇ = ξ has no solution at all
-    lim = qprr.JointLimits.from_robot(r)
-    # The least-squares problem is perfectly solvable under these limits ...
-    qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01)
-    # ... so a failing backend must surface as the SolverError it is, not as infeasibility.
-    with pytest.raises(qprr.SolverError):
-        qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01, solver=_FailingBackend(),
-                   fallback=False)
-    # With the default failure policy the exact fallback answers, and says so.
-    sol = qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01, solver=_FailingBackend())
-    assert sol.solver == "daqp"
-    assert sol.fallback.startswith("always_fails: ")
-
-
-def test_solver_failure_on_an_equality_qp_that_is_feasible_is_a_solver_error():
-    r = robot("panda")
-    J = r.jacobian(r.home)
-    lim = qprr.JointLimits.from_robot(r)
-    with pytest.raises(qprr.SolverError) as info:
-        qprr.solve(J, 0.01 * np.ones(6), qprr.MoorePenrose(), limits=lim, q=r.home, dt=0.01,
-                   solver=_FailingBackend(), fallback=False)
-    assert info.value.solver == "always_fails"
 
 
 @pytest.mark.parametrize(("kwargs", "argument"), [

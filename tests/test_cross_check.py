@@ -1,0 +1,79 @@
+"""qprr.cross_check.cross_check, the one vectorised cross-check: K answers at a time against
+the checked one-problem solves of qprr.solve, row by row."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import robot
+from kernel_helpers import KINDS, Perturbing, make_variant, normalized, tight_fraction
+
+import qprr
+from qprr.cross_check import cross_check
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("boxes", ["none", "loose", "mixed"])
+def test_cross_check_equals_checked_solve(kind, boxes):
+    r = robot("panda")
+    v = make_variant(kind, r.n)
+    rng = np.random.default_rng(9)
+    K = 6
+    Js, xis, sols, lims = [], [], [], []
+    for k in range(K):
+        q = r.random_configuration(rng, margin=0.3)
+        J, xi = r.jacobian(q), normalized(v, r, q, rng.standard_normal(6))
+        free = np.abs(v.closed_form(J, xi))
+        lim = None
+        if boxes != "none":
+            cap = 3.0 * free + 0.1
+            if boxes == "mixed" and k % 2:
+                cap[np.argmax(free)] = tight_fraction(v, r) * free.max()
+            lim = qprr.JointLimits(np.full(r.n, -np.inf), np.full(r.n, np.inf), cap)
+        try:
+            sol = qprr.solve(J, xi, v, limits=lim, solver="daqp", cross_check="raise")
+        except qprr.InfeasibleError:
+            continue
+        Js.append(J)
+        xis.append(xi)
+        sols.append(sol)
+        lims.append(lim)
+    assert len(sols) >= 3
+    J, xi = np.array(Js), np.array(xis)
+    X = np.array([s.qdot for s in sols])
+    LB = None if boxes == "none" else np.array([s.lb for s in sols])
+    UB = None if boxes == "none" else np.array([s.ub for s in sols])
+    c = cross_check(v, J, xi, X, LB, UB, 1e-8)
+    closed, dev, tol, problems, active = c.closed, c.deviation, c.tolerance, c.problems, c.active
+    for k, s in enumerate(sols):
+        scale = max(1.0, float(np.abs(s.closed_form).max()))
+        np.testing.assert_allclose(closed[k], s.closed_form, rtol=0, atol=1e-12 * scale)
+        assert abs(dev[k] - s.deviation) <= 1e-12 * scale
+        assert tol[k] == pytest.approx(s.tolerance, rel=1e-12)
+        np.testing.assert_array_equal(active[k], s.active)
+        assert problems[k] == ""
+    if boxes == "mixed":
+        assert active.any(axis=1).sum() >= 1
+    else:
+        assert not active.any()
+    # A wrong answer in one row is flagged in that row only.
+    X_bad = X.copy()
+    X_bad[1] += 1e-3
+    c = cross_check(v, J, xi, X_bad, LB, UB, 1e-8)
+    dev, tol, problems = c.deviation, c.tolerance, c.problems
+    flagged = (dev > tol) | np.array([bool(p) for p in problems])
+    assert np.flatnonzero(flagged).tolist() == [1]
+    if boxes == "mixed":
+        # A row whose answer lies inside its box although a bound is active at the optimum:
+        # flagged with the problem the one-problem check names.
+        k = int(np.flatnonzero(active.any(axis=1))[0])
+        X_bad = X.copy()
+        X_bad[k] *= 0.5
+        c = cross_check(v, J, xi, X_bad, LB, UB, 1e-8)
+        dev, tol, problems = c.deviation, c.tolerance, c.problems
+        with pytest.raises(qprr.CrossCheckError, match="deviates from the closed form") as info:
+            qprr.solve(J[k], xi[k], v, limits=lims[k], solver=Perturbing(0, 0.0, 0.5),
+                       fallback=False)
+        assert dev[k] == pytest.approx(info.value.deviation, rel=1e-12)
+        flagged = (dev > tol) | np.array([bool(p) for p in problems])
+        assert flagged.tolist() == [i == k for i in range(len(sols))]
