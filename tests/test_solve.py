@@ -282,6 +282,68 @@ def test_dt_and_q_are_checked_even_without_limits(kwargs, argument):
 
 
 
+# --- bad input to qprr.solve (moved from test_variants.py) ----------------------------------
+
+
+def _fat():
+    rng = np.random.default_rng(3)
+    return random_jacobian(rng, 6, 7), rng.standard_normal(6)
+
+
+def _raises_input(argument: str, fn, *args, **kwargs) -> qprr.InputError:
+    with pytest.raises(qprr.InputError) as info:
+        fn(*args, **kwargs)
+    err = info.value
+    assert isinstance(err, ValueError)
+    assert isinstance(err, qprr.QprrError)
+    assert err.argument == argument
+    assert argument in str(err)
+    return err
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_nonfinite_jacobian(bad):
+    J, xi = _fat()
+    J = J.copy()
+    J[2, 3] = bad
+    _raises_input("J", qprr.solve, J, xi, qprr.Damped())
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_nonfinite_twist(bad):
+    J, xi = _fat()
+    xi = xi.copy()
+    xi[4] = bad
+    _raises_input("xi", qprr.solve, J, xi, qprr.Damped())
+
+
+@pytest.mark.parametrize("shape", [(5,), (7,), (6, 1), (1, 6), ()])
+def test_wrong_twist_shape(shape):
+    J, _ = _fat()
+    err = _raises_input("xi", qprr.solve, J, np.zeros(shape), qprr.MoorePenrose())
+    assert "(6,)" in str(err)
+
+
+@pytest.mark.parametrize(
+    "J", [np.zeros(6), np.zeros((6, 7, 1)), np.zeros((0, 7)), np.zeros((6, 0))])
+def test_wrong_jacobian_shape(J):
+    _raises_input("J", qprr.solve, J, np.zeros(6), qprr.Damped())
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.01, np.nan, np.inf])
+def test_bad_dt(dt):
+    r = qprr.Robot.load("panda")
+    limits = qprr.JointLimits.from_robot(r)
+    J = r.jacobian(r.home)
+    _raises_input("dt", qprr.solve, J, np.zeros(6), qprr.Damped(), limits=limits, q=r.home, dt=dt)
+
+
+def test_bad_variant_and_policy():
+    J, xi = _fat()
+    _raises_input("variant", qprr.solve, J, xi, "damped")
+    _raises_input("cross_check", qprr.solve, J, xi, qprr.Damped(), cross_check="maybe")
+
+
 def test_unknown_solver_raises_solver_error():
     J = random_jacobian(np.random.default_rng(0), 6, 7)
     with pytest.raises(qprr.SolverError) as info:

@@ -561,35 +561,6 @@ def _raises_input(argument: str, fn, *args, **kwargs) -> qprr.InputError:
     return err
 
 
-@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
-def test_nonfinite_jacobian(bad):
-    J, xi = _fat()
-    J = J.copy()
-    J[2, 3] = bad
-    _raises_input("J", qprr.solve, J, xi, qprr.Damped())
-
-
-@pytest.mark.parametrize("bad", [np.nan, np.inf])
-def test_nonfinite_twist(bad):
-    J, xi = _fat()
-    xi = xi.copy()
-    xi[4] = bad
-    _raises_input("xi", qprr.solve, J, xi, qprr.Damped())
-
-
-@pytest.mark.parametrize("shape", [(5,), (7,), (6, 1), (1, 6), ()])
-def test_wrong_twist_shape(shape):
-    J, _ = _fat()
-    err = _raises_input("xi", qprr.solve, J, np.zeros(shape), qprr.MoorePenrose())
-    assert "(6,)" in str(err)
-
-
-@pytest.mark.parametrize(
-    "J", [np.zeros(6), np.zeros((6, 7, 1)), np.zeros((0, 7)), np.zeros((6, 0))])
-def test_wrong_jacobian_shape(J):
-    _raises_input("J", qprr.solve, J, np.zeros(6), qprr.Damped())
-
-
 def test_non_spd_weights():
     n = 7
     indefinite = np.diag([1.0, 1.0, 1.0, -1.0, 1.0, 1.0, 1.0])
@@ -657,20 +628,6 @@ def test_rho_zero_is_allowed():
 @pytest.mark.parametrize("rcond", [-1.0, np.nan, np.inf])
 def test_bad_rcond(rcond):
     _raises_input("rcond", qprr.MoorePenrose, rcond=rcond)
-
-
-@pytest.mark.parametrize("dt", [0.0, -0.01, np.nan, np.inf])
-def test_bad_dt(dt):
-    r = qprr.Robot.load("panda")
-    limits = qprr.JointLimits.from_robot(r)
-    J = r.jacobian(r.home)
-    _raises_input("dt", qprr.solve, J, np.zeros(6), qprr.Damped(), limits=limits, q=r.home, dt=dt)
-
-
-def test_bad_variant_and_policy():
-    J, xi = _fat()
-    _raises_input("variant", qprr.solve, J, xi, "damped")
-    _raises_input("cross_check", qprr.solve, J, xi, qprr.Damped(), cross_check="maybe")
 
 
 def test_variants_are_immutable():
