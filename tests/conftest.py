@@ -1,0 +1,38 @@
+"""Hypothesis profiles of the test suite.
+
+* ``ci`` (default): modest, derandomized (reproducible in CI), no example database.
+* ``thorough``: the property fuzz of tests/test_properties.py at ≥ 10,000 cases in total::
+
+      QPRR_HYPOTHESIS_PROFILE=thorough python -m pytest tests/test_properties.py
+
+Tests that pass ``max_examples`` themselves (tests/helpers.py ``hsettings``) keep their counts;
+tests/test_properties.py scales its own counts from the profile's ``max_examples``.
+"""
+
+from __future__ import annotations
+
+import os
+
+from hypothesis import HealthCheck, settings
+
+_SLOW = [HealthCheck.too_slow, HealthCheck.filter_too_much, HealthCheck.data_too_large]
+
+settings.register_profile(
+    "ci",
+    max_examples=12,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    print_blob=True,
+    suppress_health_check=_SLOW,
+)
+settings.register_profile(
+    "thorough",
+    max_examples=700,
+    deadline=None,
+    derandomize=False,
+    database=None,
+    print_blob=True,
+    suppress_health_check=_SLOW,
+)
+settings.load_profile(os.environ.get("QPRR_HYPOTHESIS_PROFILE", "ci"))
