@@ -78,7 +78,9 @@ def main(argv: list[str] | None = None) -> int:
         out, dt = one_solve(prob)
         solves += 1
         raised += isinstance(out, BaseException)
-        bad = tp.classify(prob, out)
+        ref = tp.reference(prob)
+        counts[f"reference: {ref.kind}"] += 1
+        bad = tp.classify(prob, out, ref)
         if dt > tp.TIME_LIMIT:
             _, dt2 = one_solve(prob)
             if dt2 > tp.TIME_LIMIT:
@@ -111,7 +113,9 @@ def main(argv: list[str] | None = None) -> int:
           f"QprrError), {elapsed:.0f} s, fallbacks used {fallbacks}")
     print(f"{'category':<34}{'count':>8}")
     for cat in ("wrong", "bounds", "untyped", "nonfinite", "slow", "refused",
-                "well-posed cases", "well-posed solves", "skipped (construction refused)"):
+                "well-posed cases", "well-posed solves", "skipped (construction refused)",
+                "reference: x", "reference: task", "reference: infeasible",
+                "reference: unreliable"):
         print(f"{cat:<34}{counts.get(cat, 0):>8}")
     print("\nby solver (None = default policy):")
     for (cat, name), c in sorted(by_solver.items()):

@@ -65,12 +65,13 @@ def budget(weight: float) -> settings:
 BACKENDS = sorted(qprr.installed_backends())
 TIME_LIMIT = 2.0  # s: "0 solves over 2 s"
 REL = 1e-6
-# Absolute floor of the comparison, 1e-11 rad/s: about 5e4 ε on an O(1) problem, i.e. the
-# round-off of forming P = JᵀJ + ρ²W and Jθ̇ in double precision, and the size of the boxes
-# the generators make when J = 0 (1e-12 wide: any answer inside them is equally right to the
-# backends' stopping rules). It is 1e6× below the rates of the tiny-twist failures it must
-# catch (‖ξ‖ = 2e-5 → ‖θ̇‖ ≈ 1e-5, off by 99 %), so it hides no 1e-6 relative error on any
-# reference rate ≥ 1e-5.
+# Absolute floor of the comparison: ABS·min(1, ‖ξ‖∞/‖J‖max) (see rate_floor), i.e. 1e-11 rad/s
+# on an O(1) problem and proportionally less when the natural rate scale ‖ξ‖/‖J‖ is smaller
+# (so that 1e200·J, whose exact θ̇ ≈ 1e-200, is still judged relatively). 1e-11 is about 5e4 ε:
+# the round-off of forming P = JᵀJ + ρ²W and Jθ̇ in double precision, and the width of the
+# boxes the generators make around θ̇ = 0 when J = 0 (1e-12: any answer inside them is equally
+# right to the backends' stopping rules). It never hides a 1e-6 relative error on a reference
+# rate ≥ 1e-5·‖ξ‖/‖J‖ (the tiny-twist failures are 1e-2 relative at ‖ξ‖ ≈ 3e-6).
 ABS = 1e-11
 TINY = 1e-300
 
@@ -167,8 +168,8 @@ def jacobian(rng: np.random.Generator, m: int, n: int, rank: str) -> np.ndarray:
         j = int(rng.integers(1, k + 1))
         s[k - j:] = s[0] * 10.0 ** rng.uniform(-8.0, -5.0, j)
         s = np.sort(s)[::-1]
-    elif rank == "exact":
-        s[int(rng.integers(0, k)):] = 0.0
+    elif rank == "exact":  # rank r in 1..k−1 (J = 0 only for k = 1)
+        s[int(rng.integers(1, k)) if k > 1 else 0:] = 0.0
     U = np.linalg.qr(rng.normal(size=(m, m)))[0][:, :k]
     V = np.linalg.qr(rng.normal(size=(n, n)))[0][:, :k]
     return (U * s) @ V.T
@@ -279,6 +280,12 @@ def _kkt(P, q, A, b, lb, ub, lo: np.ndarray, hi: np.ndarray):
     """x (and the gradient of the Lagrangian) of the QP with the joints in lo/hi fixed at their
     bounds, from the KKT system in mpmath; None if that system is singular."""
     n = P.rows
+    # equilibrate (the minimizer is unchanged): mpmath's LU calls a pivot below ‖K‖·ε singular
+    sp = max(abs(v) for v in P) or mpmath.mpf(1)
+    P, q = P / sp, q / sp
+    if A is not None:
+        sa = max(abs(v) for v in A) or mpmath.mpf(1)
+        A, b = A / sa, b / sa
     fixed = lo | hi
     F = [i for i in range(n) if not fixed[i]]
     B = [i for i in range(n) if fixed[i]]
@@ -431,17 +438,25 @@ def within(x, ref, rel=REL, floor=ABS) -> tuple[bool, float]:
     return err <= rel * scale + floor, err / scale
 
 
+def rate_floor(J: np.ndarray, xi: np.ndarray) -> float:
+    """The absolute floor ABS·min(1, ‖ξ‖∞/‖J‖max) (see ABS)."""
+    jmax = float(np.max(np.abs(J))) if J.size else 0.0
+    xmax = float(np.max(np.abs(xi))) if xi.size else 0.0
+    return ABS * (1.0 if jmax == 0.0 else min(1.0, xmax / jmax))
+
+
 def wrong_answer(prob: Problem, sol, ref: Ref | None = None) -> str:
     """"" when sol.qdot is right (or cannot be judged), else what is wrong (property 1)."""
     ref = reference(prob) if ref is None else ref
+    floor = rate_floor(prob.J, prob.xi)
     x = np.asarray(sol.qdot, dtype=np.float64)
     if x.shape != (prob.J.shape[1],) or not np.all(np.isfinite(x)):
         return f"malformed qdot {x!r}"
     if ref.kind == "x":
-        ok, rel = within(x, ref.x)
+        ok, rel = within(x, ref.x, floor=floor)
         return "" if ok else f"relative error {rel:.3g} vs the reference"
     if ref.kind == "task":
-        ok, rel = within(prob.J @ x, prob.J @ ref.x)
+        ok, rel = within(prob.J @ x, prob.J @ ref.x, floor=floor * float(np.max(np.abs(prob.J))))
         return "" if ok else f"task-space relative error {rel:.3g} vs the reference"
     if ref.kind == "infeasible":
         # an LP said infeasible: a returned answer must then at least meet Jθ̇ = ξ and the box
@@ -474,7 +489,7 @@ def nonfinite(sol, check_on: bool = True) -> str:
     return ", ".join(bad)
 
 
-def classify(prob: Problem, out) -> dict[str, str]:
+def classify(prob: Problem, out, ref: Ref | None = None) -> dict[str, str]:
     """Categories violated by one outcome of qprr.solve (empty: fine)."""
     bad: dict[str, str] = {}
     if isinstance(out, BaseException):
@@ -483,7 +498,7 @@ def classify(prob: Problem, out) -> dict[str, str]:
         return bad
     if msg := nonfinite(out):
         bad["nonfinite"] = msg
-    if msg := wrong_answer(prob, out):
+    if msg := wrong_answer(prob, out, ref):
         bad["wrong"] = msg
     if prob.lb is not None:
         for name, (lb, ub) in {"reported": (out.lb, out.ub), "formula": (prob.lb, prob.ub)}.items():
@@ -587,10 +602,10 @@ def test_p1_reproducer_rank_deficient_moore_penrose() -> None:
 
 
 def test_p1_huge_jacobian() -> None:
-    J, xi = _reproducer()
-    J = np.linalg.qr(np.random.default_rng(1).normal(size=(6, 6)))[0][:4] * 1e200
-    check(_custom(J, xi[:4], qprr.MoorePenrose()), run_solve(_custom(J, xi[:4],
-                                                             qprr.MoorePenrose())))
+    """solve(1e200·J, ξ, MoorePenrose()): θ̇ = 1e-200·J⁺ξ is representable (today: θ̇ = 0)."""
+    J = np.random.default_rng(0).normal(size=(6, 7))
+    prob = _custom(1e200 * J, np.ones(6), qprr.MoorePenrose())
+    check(prob, run_solve(prob))
 
 
 def test_p1_complex_jacobian_is_refused() -> None:
@@ -611,13 +626,27 @@ def test_p1_huge_twist_damped() -> None:
     check(prob, run_solve(prob))
 
 
-@pytest.mark.parametrize("solver", [s for s in ("piqp", "clarabel") if s in BACKENDS])
-@pytest.mark.parametrize("norm", [2e-5, 1e-6])
-def test_p1_tiny_twists(solver: str, norm: float) -> None:
-    for seed in range(5):
-        prob = build(Params(m=6, n=7, vkind="d", rho=0.05, xi_scale=norm, seed=seed,
-                            solver=solver))
-        check(prob, run_solve(prob))
+TINY_TWISTS = [  # found by the fuzz: ‖ξ‖ ≤ 2e-5 with small ρ (relative errors 4e-2 … 7e-4)
+    Params(m=5, n=6, vkind="d", rho=1.251820689847262e-4, wcond=459.07533015413657, wx="full",
+           xi_scale=3.2024565666399067e-06, seed=2383186137, solver="clarabel"),
+    Params(m=5, n=10, vkind="d", rho=4.924301342195288e-4, wcond=72.70436801882435,
+           wx="diag", xi_scale=2.364807628074058e-06, seed=3692025637, solver="clarabel"),
+    Params(m=3, n=7, vkind="d", rho=1.1652682258749499e-4, wcond=1.075573721147345,
+           xi_scale=4.870378994238559e-06, seed=159129126, solver="clarabel"),
+    Params(m=4, n=6, vkind="d", rho=1.9895893245129448e-4, wcond=699.1065996262804, wx="full",
+           xi_scale=1.8239128328820067e-05, seed=2158414174, solver="piqp"),
+    Params(m=4, n=7, vkind="d", rho=2.1653172631854036e-4, wcond=61.36730705198091,
+           wx="diag", xi_scale=2.9772083196681437e-06, seed=967047615, solver="piqp"),
+    *(Params(m=6, n=7, vkind="d", rho=0.05, xi_scale=2e-5, seed=seed, solver=solver)
+      for solver in ("piqp", "clarabel") for seed in range(2)),
+]
+
+
+@pytest.mark.parametrize("p", [p for p in TINY_TWISTS if p.solver in BACKENDS],
+                         ids=lambda p: f"{p.solver}-{p.seed}")
+def test_p1_tiny_twists(p: Params) -> None:
+    prob = build(p)
+    check(prob, run_solve(prob))
 
 
 @budget(4)
@@ -657,6 +686,8 @@ def test_p2_bounds_hold(p: Params) -> None:
 J34 = np.random.default_rng(5).normal(size=(3, 4))
 XI3 = np.array([0.1, -0.2, 0.3])
 RAISE, MAYBE = "raise", "maybe"  # must raise a QprrError / may also return a valid answer
+INPUT = "input"  # must raise qprr.InputError
+SINGULAR = "singular"  # SingularJacobianError or a valid answer (never LinAlgError)
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -722,22 +753,22 @@ BAD_SOLVE: dict[str, tuple[str, dict]] = {
     "dt-nan": (RAISE, {"limits": LIM4, "q": np.zeros(4), "dt": float("nan")}),
     "dt-string": (RAISE, {"limits": LIM4, "q": np.zeros(4), "dt": "fast"}),
     "dt-array": (RAISE, {"limits": LIM4, "q": np.zeros(4), "dt": np.ones(2)}),
-    "tolerance-nan": (RAISE, {"tolerance": float("nan")}),
-    "tolerance-negative": (RAISE, {"tolerance": -1e-8}),
+    "tolerance-nan": (INPUT, {"tolerance": float("nan")}),
+    "tolerance-negative": (INPUT, {"tolerance": -1e-8}),
     "tolerance-inf": (MAYBE, {"tolerance": float("inf")}),
     "tolerance-string": (RAISE, {"tolerance": "tight"}),
-    "cross_check-bogus": (RAISE, {"cross_check": "bogus"}),
+    "cross_check-bogus": (INPUT, {"cross_check": "bogus"}),
     "cross_check-None": (RAISE, {"cross_check": None}),
     "solver-unknown": (RAISE, {"solver": "nosuchsolver"}),
     "solver-int": (RAISE, {"solver": 3}),
     "solver-object": (RAISE, {"solver": object()}),
-    "moore_penrose-rcond0-singular": (MAYBE, {"J": _singular(),
+    "moore_penrose-rcond0-singular": (SINGULAR, {"J": _singular(),
                                               "variant": qprr.MoorePenrose(rcond=0.0)}),
-    "damped-rho0-singular": (MAYBE, {"J": _singular(), "variant": qprr.Damped(rho=0.0)}),
-    "weighted-rcond0-singular": (MAYBE, {"J": _singular(),
+    "damped-rho0-singular": (SINGULAR, {"J": _singular(), "variant": qprr.Damped(rho=0.0)}),
+    "weighted-rcond0-singular": (SINGULAR, {"J": _singular(),
                                          "variant": qprr.Weighted(W=_spd4(), rcond=0.0)}),
-    "damped-rho0-zero-J": (MAYBE, {"J": np.zeros((3, 4)), "variant": qprr.Damped(rho=0.0)}),
-    "moore_penrose-zero-J": (MAYBE, {"J": np.zeros((3, 4)),
+    "damped-rho0-zero-J": (SINGULAR, {"J": np.zeros((3, 4)), "variant": qprr.Damped(rho=0.0)}),
+    "moore_penrose-zero-J": (SINGULAR, {"J": np.zeros((3, 4)),
                                      "variant": qprr.MoorePenrose(rcond=0.0)}),
     "weighted-readonly-W": ("work", {"variant": qprr.Weighted(W=_ro(_spd4()))}),
     "weighted-list-W": ("work", {"variant": qprr.Weighted(W=_spd4().tolist())}),
@@ -841,8 +872,13 @@ def test_p3_solve_failures_typed(case: str) -> None:
     if isinstance(out, BaseException):
         assert isinstance(out, qprr.QprrError), f"untyped {type(out).__name__}: {out}"
         assert mode != "work", f"{case} must work, raised {out!r}"
+        if mode == INPUT:
+            assert isinstance(out, qprr.InputError), f"{case}: expected InputError, got {out!r}"
+        if mode == SINGULAR:
+            assert isinstance(out, qprr.SingularJacobianError), \
+                f"{case}: expected SingularJacobianError (or a valid answer), got {out!r}"
         return
-    assert mode != RAISE, f"{case}: expected a QprrError, got a Solution {out.qdot!r}"
+    assert mode not in (RAISE, INPUT), f"{case}: expected a QprrError, got a Solution {out.qdot!r}"
     if mode == "work":  # must equal the plain-array answer
         base = dict(kw)
         for k in ("J", "xi", "q"):
@@ -951,11 +987,11 @@ STEPPER_BAD: dict[str, tuple[str, Any]] = {
         r, qprr.Damped(), 0.01, limits=qprr.JointLimits(-np.ones(3), np.ones(3)))),
     "limits-dict": (RAISE, lambda r: qprr.Stepper(r, qprr.Damped(), 0.01, limits={})),
     "solver-unknown": (RAISE, lambda r: qprr.Stepper(r, qprr.Damped(), 0.01, solver="nope")),
-    "cross_check-bogus": (RAISE, lambda r: qprr.Stepper(r, qprr.Damped(), 0.01,
+    "cross_check-bogus": (INPUT, lambda r: qprr.Stepper(r, qprr.Damped(), 0.01,
                                                         cross_check="bogus")),
-    "tolerance-nan": (RAISE, lambda r: qprr.Stepper(r, qprr.Damped(), 0.01,
+    "tolerance-nan": (INPUT, lambda r: qprr.Stepper(r, qprr.Damped(), 0.01,
                                                     tolerance=float("nan"))),
-    "tolerance-negative": (RAISE, lambda r: qprr.Stepper(r, qprr.Damped(), 0.01,
+    "tolerance-negative": (INPUT, lambda r: qprr.Stepper(r, qprr.Damped(), 0.01,
                                                          tolerance=-1.0)),
     "W-wrong-n": (RAISE, lambda r: qprr.Stepper(r, qprr.Weighted(W=np.eye(3)), 0.01)),
     "step-q-nan": (RAISE, lambda r: qprr.Stepper(r, qprr.Damped(), 0.01).step(
