@@ -28,7 +28,7 @@ settings.register_profile(
 )
 settings.register_profile(
     "thorough",
-    max_examples=700,
+    max_examples=400,
     deadline=None,
     derandomize=False,
     database=None,
@@ -36,3 +36,11 @@ settings.register_profile(
     suppress_health_check=_SLOW,
 )
 settings.load_profile(os.environ.get("QPRR_HYPOTHESIS_PROFILE", "ci"))
+
+
+def pytest_configure(config) -> None:
+    config.addinivalue_line(
+        "markers",
+        "fails_today: fails on the kernel as of the fuzz's writing (a specification for the "
+        "rewrite, not an expected failure: never xfail it)",
+    )

@@ -103,6 +103,65 @@ def assert_fast(fn, *args, label: str = "", **kwargs):
     return out
 
 
+# Tests and cases that fail on the kernel of this branch's base (commit 5783495), from the ci
+# profile: the specification the rewrite must meet (marked, never xfailed).
+fails_today = pytest.mark.fails_today
+FAILS_TODAY_CASES = frozenset({
+    "test_p3_constructor_failures_typed[Damped-Wx-ragged]",
+    "test_p3_constructor_failures_typed[Damped-Wx-string]",
+    "test_p3_constructor_failures_typed[Damped-rho-None]",
+    "test_p3_constructor_failures_typed[Damped-rho-array]",
+    "test_p3_constructor_failures_typed[Damped-rho-complex]",
+    "test_p3_constructor_failures_typed[Damped-rho-string]",
+    "test_p3_constructor_failures_typed[JointLimits-complex]",
+    "test_p3_constructor_failures_typed[JointLimits-gain-string]",
+    "test_p3_constructor_failures_typed[JointLimits-qdot_max-string]",
+    "test_p3_constructor_failures_typed[JointLimits-qdot_max-wrong-length]",
+    "test_p3_constructor_failures_typed[JointLimits-ragged]",
+    "test_p3_constructor_failures_typed[JointLimits-string]",
+    "test_p3_constructor_failures_typed[MoorePenrose-rcond-None]",
+    "test_p3_constructor_failures_typed[MoorePenrose-rcond-string]",
+    "test_p3_constructor_failures_typed[Robot.load-None]",
+    "test_p3_constructor_failures_typed[Robot.load-int]",
+    "test_p3_constructor_failures_typed[Weighted-W-complex]",
+    "test_p3_constructor_failures_typed[Weighted-W-empty]",
+    "test_p3_constructor_failures_typed[Weighted-W-ragged]",
+    "test_p3_constructor_failures_typed[Weighted-W-string]",
+    "test_p3_solve_failures_typed[J-complex]",
+    "test_p3_solve_failures_typed[J-object-strings]",
+    "test_p3_solve_failures_typed[J-ragged]",
+    "test_p3_solve_failures_typed[J-string]",
+    "test_p3_solve_failures_typed[damped-rho-1e200]",
+    "test_p3_solve_failures_typed[damped-rho0-singular]",
+    "test_p3_solve_failures_typed[damped-rho0-zero-J]",
+    "test_p3_solve_failures_typed[damped-weighted-rho-1e200]",
+    "test_p3_solve_failures_typed[limits-dict]",
+    "test_p3_solve_failures_typed[moore_penrose-rcond0-singular]",
+    "test_p3_solve_failures_typed[q-string]",
+    "test_p3_solve_failures_typed[tolerance-nan]",
+    "test_p3_solve_failures_typed[tolerance-negative]",
+    "test_p3_solve_failures_typed[tolerance-string]",
+    "test_p3_solve_failures_typed[weighted-rcond0-singular]",
+    "test_p3_solve_failures_typed[weighted-readonly-W]",
+    "test_p3_solve_failures_typed[xi-complex]",
+    "test_p3_solve_failures_typed[xi-ragged]",
+    "test_p3_solve_failures_typed[xi-string]",
+    "test_p3_stepper_failures_typed[limits-dict]",
+    "test_p3_stepper_failures_typed[run-twists-ragged]",
+    "test_p3_stepper_failures_typed[step-q-string]",
+    "test_p3_stepper_failures_typed[step-xi-complex]",
+    "test_p3_stepper_failures_typed[step-xi-ragged]",
+    "test_p3_stepper_failures_typed[tolerance-nan]",
+    "test_p3_stepper_failures_typed[tolerance-negative]",
+})
+
+
+def cases(test: str, names) -> list:
+    """pytest.param per case, marked fails_today when listed in FAILS_TODAY_CASES."""
+    return [pytest.param(c, id=c, marks=[fails_today] if f"{test}[{c}]" in FAILS_TODAY_CASES
+                         else []) for c in names]
+
+
 # --------------------------------------------------------------------------------------------
 # problems
 
@@ -593,6 +652,7 @@ def _custom(J, xi, variant, vkind="mp", rho=0.0, solver=None) -> Problem:
     return Problem(p, J, np.asarray(xi, dtype=float), variant, None, None)
 
 
+@fails_today
 def test_p1_reproducer_rank_deficient_moore_penrose() -> None:
     J, xi = _reproducer()
     prob = _custom(J, xi, qprr.MoorePenrose(rcond=1e-10))
@@ -601,6 +661,7 @@ def test_p1_reproducer_rank_deficient_moore_penrose() -> None:
     check(prob, run_solve(prob))
 
 
+@fails_today
 def test_p1_huge_jacobian() -> None:
     """solve(1e200·J, ξ, MoorePenrose()): θ̇ = 1e-200·J⁺ξ is representable (today: θ̇ = 0)."""
     J = np.random.default_rng(0).normal(size=(6, 7))
@@ -608,6 +669,7 @@ def test_p1_huge_jacobian() -> None:
     check(prob, run_solve(prob))
 
 
+@fails_today
 def test_p1_complex_jacobian_is_refused() -> None:
     J = np.eye(3, 4) * (1 + 1j)
     out = run_solve(_custom(np.eye(3, 4), np.ones(3), qprr.MoorePenrose()))
@@ -618,6 +680,7 @@ def test_p1_complex_jacobian_is_refused() -> None:
     assert isinstance(out, qprr.QprrError), f"complex J gave {out!r}"
 
 
+@fails_today
 def test_p1_huge_twist_damped() -> None:
     rng = np.random.default_rng(2)
     J = rng.normal(size=(6, 7))
@@ -642,13 +705,15 @@ TINY_TWISTS = [  # found by the fuzz: ‖ξ‖ ≤ 2e-5 with small ρ (relative 
 ]
 
 
-@pytest.mark.parametrize("p", [p for p in TINY_TWISTS if p.solver in BACKENDS],
-                         ids=lambda p: f"{p.solver}-{p.seed}")
+@pytest.mark.parametrize("p", [
+    pytest.param(p, id=f"{p.solver}-{p.seed}", marks=[fails_today] if p.rho < 0.01 else [])
+    for p in TINY_TWISTS if p.solver in BACKENDS])
 def test_p1_tiny_twists(p: Params) -> None:
     prob = build(p)
     check(prob, run_solve(prob))
 
 
+@fails_today
 @budget(4)
 @given(params())
 @example(Params(m=6, n=4, rank="numdef", vkind="mp", rcond=1e-10, seed=0))
@@ -658,6 +723,7 @@ def test_p1_no_silent_wrong_answer(p: Params) -> None:
     check(prob, run_solve(prob), ("untyped", "wrong"))
 
 
+@fails_today
 @budget(4)
 @given(params(solvers=tuple(BACKENDS)))
 @example(Params(m=6, n=7, vkind="d", rho=0.05, xi_scale=2e-5, solver="piqp"))
@@ -854,7 +920,7 @@ def _valid_answer(J, xi, variant_obj, sol) -> str:
     return "" if ok else f"task-space error {rel:.3g}"
 
 
-@pytest.mark.parametrize("case", list(BAD_SOLVE), ids=list(BAD_SOLVE))
+@pytest.mark.parametrize("case", cases("test_p3_solve_failures_typed", BAD_SOLVE))
 def test_p3_solve_failures_typed(case: str) -> None:
     mode, kw = BAD_SOLVE[case]
     args = {"J": J34, "xi": XI3, "variant": qprr.Damped()}
@@ -894,7 +960,7 @@ def test_p3_solve_failures_typed(case: str) -> None:
         assert not msg, msg
 
 
-@pytest.mark.parametrize("case", list(BAD_CTORS), ids=list(BAD_CTORS))
+@pytest.mark.parametrize("case", cases("test_p3_constructor_failures_typed", BAD_CTORS))
 def test_p3_constructor_failures_typed(case: str) -> None:
     mode, ctor = BAD_CTORS[case]
     with warnings.catch_warnings():
@@ -925,6 +991,7 @@ _GARBAGE = st.one_of(
 )
 
 
+@fails_today
 @budget(4)
 @given(slot=st.sampled_from(["J", "xi", "variant", "limits", "q", "dt", "solver",
                              "cross_check", "tolerance"]), value=_GARBAGE)
@@ -942,6 +1009,7 @@ def test_p3_garbage_arguments_typed(slot: str, value: Any) -> None:
         assert not nonfinite(out), nonfinite(out)
 
 
+@fails_today
 @budget(2)
 @given(rho=st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.none(),
                      st.text(max_size=2)),
@@ -1026,7 +1094,7 @@ STEPPER_BAD: dict[str, tuple[str, Any]] = {
 }
 
 
-@pytest.mark.parametrize("case", list(STEPPER_BAD), ids=list(STEPPER_BAD))
+@pytest.mark.parametrize("case", cases("test_p3_stepper_failures_typed", STEPPER_BAD))
 def test_p3_stepper_failures_typed(case: str) -> None:
     mode, fn = STEPPER_BAD[case]
     with warnings.catch_warnings():
@@ -1035,14 +1103,17 @@ def test_p3_stepper_failures_typed(case: str) -> None:
     if isinstance(out, BaseException):
         assert isinstance(out, qprr.QprrError), f"untyped {type(out).__name__}: {out}"
         assert mode != "work", f"{case} must work, raised {out!r}"
+        if mode == INPUT:
+            assert isinstance(out, qprr.InputError), f"{case}: expected InputError, got {out!r}"
     else:
-        assert mode != RAISE, f"{case}: expected a QprrError, got {out!r}"
+        assert mode not in (RAISE, INPUT), f"{case}: expected a QprrError, got {out!r}"
 
 
 # --------------------------------------------------------------------------------------------
 # property 4: no NaN/inf outputs
 
 
+@fails_today
 @budget(3)
 @given(params(solvers=tuple(BACKENDS)),
        st.sampled_from([1e-150, 1e-8, 1e8, 1e150]), st.sampled_from([1e-150, 1e-6, 1e6, 1e150]))
@@ -1063,15 +1134,36 @@ def test_p4_no_nonfinite_outputs(p: Params, j_scale: float, xi_scale: float) -> 
 # property 5: bounded time (the ProxQP hang: 6×6 damped, ρ ≈ 0.01)
 
 
+SLOW_PROXQP = Params(m=6, n=6, rank="numdef", vkind="d", rho=0.003862476497838585,
+                     wcond=5518.155947479853, wx="diag", xi_scale=7.1057788592156506,
+                     seed=2149146438, solver="proxqp")  # 2.6–3.2 s, then PROXQP_MAX_ITER_REACHED
+
+
+@fails_today
 @budget(3)
 @given(rho=log_uniform(1e-3, 1e-1), seed=st.integers(0, 2**32 - 1),
        limits=st.sampled_from(["none", "inactive", "active"]),
-       rank=st.sampled_from(["full", "numdef", "exact"]),
+       rank=st.sampled_from(["full", "numdef", "exact"]), wx=st.sampled_from(["none", "diag"]),
+       wcond=log_uniform(1.0, 1e4), xi_scale=log_uniform(1e-6, 10.0),
        solver=st.sampled_from(["proxqp", "proxqp", *BACKENDS]))
-def test_p5_bounded_time(rho: float, seed: int, limits: str, rank: str, solver: str) -> None:
-    prob = build(Params(m=6, n=6, rank=rank, vkind="d", rho=rho, limits=limits, seed=seed,
-                        solver=solver))
+@example(rho=SLOW_PROXQP.rho, seed=SLOW_PROXQP.seed, limits="none", rank="numdef", wx="diag",
+         wcond=SLOW_PROXQP.wcond, xi_scale=SLOW_PROXQP.xi_scale, solver="proxqp")
+def test_p5_bounded_time(rho: float, seed: int, limits: str, rank: str, wx: str, wcond: float,
+                         xi_scale: float, solver: str) -> None:
+    """6×6 damped problems, ρ ∈ [1e-3, 1e-1] (the ProxQP hang): no solve over 2 s."""
+    prob = build(Params(m=6, n=6, rank=rank, vkind="d", rho=rho, wx=wx, wcond=wcond,
+                        limits=limits, xi_scale=xi_scale, seed=seed, solver=solver))
     out = run_solve(prob)  # asserts < 2 s (re-timed once)
+    assert isinstance(out, qprr.Solution | qprr.QprrError), repr(out)
+
+
+@fails_today
+def test_p5_bounded_time_infeasible_equality_proxqp() -> None:
+    """Found by the fuzz: ProxQP on a tight (infeasible) box, Moore–Penrose, 11–16 s."""
+    prob = build(Params(m=5, n=7, rank="numdef", vkind="mp", rcond=1e-10, wkind="full",
+                        wcond=502.5862933251574, limits="tight",
+                        xi_scale=0.00010783450710186065, seed=501047159, solver="proxqp"))
+    out = run_solve(prob)
     assert isinstance(out, qprr.Solution | qprr.QprrError), repr(out)
 
 
@@ -1116,6 +1208,7 @@ def well_posed(prob: Problem) -> bool:
 FALLBACKS: list[Any] = []
 
 
+@fails_today
 @budget(2)
 @given(params(solvers=(None,)))
 def test_p6_well_posed_problems_are_solved(p: Params) -> None:
@@ -1209,6 +1302,7 @@ class FaultyBackend(Backend):
         self.inner.reset()
 
 
+@fails_today
 @budget(3)
 @given(params(solvers=(None,), vkinds=("mp", "d", "dw"), ranks=("full",),
               limits=("none", "inactive", "active")),
@@ -1230,6 +1324,7 @@ def _twists(K: int, seed: int) -> np.ndarray:
     return 0.05 * np.random.default_rng(seed).normal(size=(K, 6))
 
 
+@fails_today
 @budget(2)
 @given(mode=st.sampled_from(MODES), k=st.integers(0, 5), seed=st.integers(0, 1000),
        limited=st.booleans())
@@ -1258,6 +1353,7 @@ def test_p7_faulty_backend_stepper_run(mode: str, k: int, seed: int, limited: bo
         np.testing.assert_allclose(q, q_ref, rtol=0, atol=1e-9)
 
 
+@fails_today
 @budget(1)
 @given(mode=st.sampled_from(MODES), k=st.integers(0, 7))
 def test_p7_faulty_backend_resolved_rate(mode: str, k: int) -> None:
@@ -1287,6 +1383,7 @@ def test_p7_faulty_backend_resolved_rate(mode: str, k: int) -> None:
 # property 8: frozen copies
 
 
+@fails_today
 def test_p8_weighted_keeps_its_own_W() -> None:
     W = np.diag([1.0, 2.0, 3.0, 4.0])
     v = qprr.Weighted(W=W)
@@ -1297,6 +1394,7 @@ def test_p8_weighted_keeps_its_own_W() -> None:
     np.testing.assert_allclose(after.qdot, before, rtol=1e-12, atol=1e-15)
 
 
+@fails_today
 def test_p8_damped_weighted_keeps_its_own_W_and_Wx() -> None:
     W = np.diag([1.0, 2.0, 3.0, 4.0])
     Wx = np.diag([1.0, 5.0, 2.0])
@@ -1309,6 +1407,7 @@ def test_p8_damped_weighted_keeps_its_own_W_and_Wx() -> None:
     np.testing.assert_allclose(after.qdot, before, rtol=1e-12, atol=1e-15)
 
 
+@fails_today
 @pytest.mark.parametrize("solve_first", [False, True])
 def test_p8_joint_limits_keep_their_own_arrays(solve_first: bool) -> None:
     q_min, q_max, qd = -np.ones(4), np.ones(4), np.full(4, 0.05)
