@@ -44,3 +44,18 @@ def pytest_configure(config) -> None:
         "fails_today: fails on the kernel as of the fuzz's writing (a specification for the "
         "rewrite, not an expected failure: never xfail it)",
     )
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """The solve times tests/test_properties.py recorded (property 5: none over 2 s)."""
+    import sys
+
+    tp = sys.modules.get("test_properties")
+    if tp is None or not getattr(tp, "TIMES", None):
+        return
+    times = sorted(tp.TIMES, reverse=True)
+    over = [t for t in times if t[0] > tp.TIME_LIMIT]
+    terminalreporter.write_line(
+        f"test_properties: {len(times)} timed calls, max {times[0][0]:.3f} s, "
+        f"{len(over)} over {tp.TIME_LIMIT:g} s"
+        + (f" (slowest: {over[0][1]})" if over else ""))

@@ -106,8 +106,11 @@ def main(argv: list[str] | None = None) -> int:
                                                     "detail": f"{type(res).__name__}: {res}"})
                 elif getattr(res, "fallback", None) is not None:
                     fallbacks += 1
-        if (i + 1) % 500 == 0:
-            print(f"... {i + 1} cases, {time.perf_counter() - t_start:.0f} s", flush=True)
+        if (i + 1) % 200 == 0:
+            interim = {k: counts.get(k, 0) for k in ("wrong", "bounds", "untyped", "nonfinite",
+                                                      "slow", "refused", "well-posed solves")}
+            print(f"... {i + 1} cases, {time.perf_counter() - t_start:.0f} s: {interim}",
+                  flush=True)
     elapsed = time.perf_counter() - t_start
     print(f"\n{args.cases} cases, {solves} solves ({raised} of the first solves raised a "
           f"QprrError), {elapsed:.0f} s, fallbacks used {fallbacks}")
