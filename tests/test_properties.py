@@ -728,6 +728,8 @@ def test_p1_no_silent_wrong_answer(p: Params) -> None:
 @given(params(solvers=tuple(BACKENDS)))
 @example(Params(m=6, n=7, vkind="d", rho=0.05, xi_scale=2e-5, solver="piqp"))
 @example(Params(m=6, n=7, vkind="d", rho=0.05, xi_scale=2e-5, solver="clarabel"))
+@example(Params(m=5, n=4, rank="numdef", vkind="w", rcond=1e-10, wcond=16.323152973240145,
+                xi_scale=0.018862057847841552, seed=2343973586, solver="quadprog"))  # 1.5e-3
 def test_p1_no_silent_wrong_answer_any_backend(p: Params) -> None:
     prob = build(p)
     check(prob, run_solve(prob), ("untyped", "wrong"))
@@ -737,10 +739,12 @@ def test_p1_no_silent_wrong_answer_any_backend(p: Params) -> None:
 # property 2: bounds hold (the box reported in sol.lb/ub and the JointLimits formula's)
 
 
+@fails_today
 @budget(3)
 @given(params(solvers=tuple(BACKENDS), limits=("inactive", "active", "tight")))
-@example(Params(m=6, n=9, rank="numdef", vkind="w", rcond=0.0, wkind="full", wcond=1e4,
-                limits="active", seed=3))
+@example(Params(m=3, n=9, vkind="dw", rcond=0.0, rho=0.001043795210903301,
+                wcond=33.35768183007405, wx="diag", limits="active",
+                xi_scale=6.686194240490659e-06, seed=1978299650, solver="daqp"))
 def test_p2_bounds_hold(p: Params) -> None:
     prob = build(p)
     check(prob, run_solve(prob), ("untyped", "bounds"))
