@@ -14,9 +14,12 @@ Categories:
     slow        a solve over 2 s (property 5)
     refused     a backend refused a well-posed problem (property 6), per backend
 
-Command (from the repository root; a few minutes per 1,000 cases on a loaded machine)::
+Command (from the repository root)::
 
-    PYTHONPATH=. python tests/fuzz_report.py --cases 12000 --seed 0 [--out report.json]
+    PYTHONPATH=. python tests/fuzz_report.py --cases 1500 --seed 0 [--out report.json]
+
+Measured on the shared 2-core machine (base kernel 5783495): 1,500 cases = 5,868 solves in
+672 s, most of it in a handful of ProxQP solves of 70–146 s (category ``slow``).
 """
 
 from __future__ import annotations
