@@ -392,3 +392,37 @@ def test_exact_twist_needs_a_path(panda: qprr.Robot) -> None:
     # waypoints run on their own times
     traj = qprr.resolved_rate(panda, waypoints, PANDA_Q0, qprr.MoorePenrose())
     np.testing.assert_allclose(traj.t, waypoints.t)
+
+
+def test_q0_none_starts_from_the_ik_of_the_path_start() -> None:
+    """θ(t₀) = IK(g*(t₀)) from robot.home (the notes' initial condition), for paths and
+    waypoints; waypoint_ik(q0=None) seeds its first IK from home."""
+    import warnings
+
+    r = qprr.Robot.load("panda")
+    g0 = r.fk(r.home) @ qprr.lie.exp(np.array([0.03, -0.02, 0.02, 0.1, 0.0, -0.1]))
+    path = qprr.StraightLine(g0, g0 @ qprr.lie.exp(np.array([0.05, 0, 0, 0, 0, 0.2])),
+                             duration=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", qprr.QprrWarning)  # the start is on the path: no warning
+        traj = qprr.resolved_rate(r, path, None, qprr.Damped(rho=0.01), dt=0.02,
+                                  integrator="rk4", gain=5.0)
+        wp = qprr.resolved_rate(r, path.sample(0.02), None, qprr.Damped(rho=0.01))
+    for t in (traj, wp):
+        err = qprr.lie.pose_error(r.fk(t.q[0]), g0)
+        assert err[0] < 1e-9 and err[1] < 1e-9
+    assert traj.position_error.max() < 1e-4
+    ik_traj = qprr.waypoint_ik(r, path.sample(0.1), None)
+    assert qprr.lie.pose_error(r.fk(ik_traj.q[0]), g0)[0] < 1e-9
+
+
+def test_q0_off_the_path_start_warns_or_is_refused() -> None:
+    r = qprr.Robot.load("panda")
+    g0 = r.fk(r.home)
+    path = qprr.StraightLine(g0, g0 @ qprr.lie.exp(np.array([0.05, 0, 0, 0, 0, 0.2])),
+                             duration=1.0)
+    off = r.home + 0.2
+    with pytest.warns(qprr.QprrWarning, match="mm"):
+        qprr.resolved_rate(r, path, off, qprr.Damped(rho=0.01), dt=0.05)
+    with pytest.raises(qprr.QprrError, match="q0"):
+        qprr.resolved_rate(r, path, off, qprr.Damped(rho=0.01), dt=0.05, strict=True)
