@@ -108,7 +108,9 @@ def test_an_answer_beyond_the_box_is_a_solver_error():
     assert sol.fallback.startswith("overshoot: ")
     assert "beyond its bounds" in sol.fallback
     assert (sol.lb <= sol.qdot).all() and (sol.qdot <= sol.ub).all()
-    np.testing.assert_array_equal(sol.qdot, ref.qdot)
+    # the fallback solves the equilibrated QP: the same answer to round-off
+    np.testing.assert_allclose(sol.qdot, ref.qdot, rtol=0,
+                               atol=1e-12 * max(1.0, float(np.abs(ref.qdot).max())))
     assert ref.fallback is None
     # The Stepper applies the same policy.
     r = robot("ur5e")

@@ -7,6 +7,7 @@ on θ̇ at (θ, Δt); the step kernel intersects it with the other limits and ce
 against the result. Run from the repository root: ``python docs/examples/extend_constraint.py``.
 """
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,9 @@ from qprr.compare import CompareConfig, register_limits, run_comparison
 from qprr.constraints import Constraint
 from qprr.plot import save_figure
 
-FIGURE = Path(__file__).resolve().parents[1] / "figures" / "extend_constraint.png"
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+FIGURE = FIGURES / "extend_constraint.png"
 
 
 class BrakingZone(Constraint):

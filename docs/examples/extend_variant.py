@@ -7,6 +7,7 @@ fixed at their bounds), the cross-check and every entry point follow. Run from t
 root: ``python docs/examples/extend_variant.py``.
 """
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +18,9 @@ import qprr
 from qprr.compare import CompareConfig, run_comparison
 from qprr.plot import save_figure
 
-FIGURE = Path(__file__).resolve().parents[1] / "figures" / "extend_variant.png"
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+FIGURE = FIGURES / "extend_variant.png"
 
 
 @dataclass(frozen=True, repr=False)

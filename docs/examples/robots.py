@@ -7,11 +7,17 @@ feed-forward, prints the numbers quoted on the "Real robots" page and writes
 docs/figures/robots.png.
 """
 
+import os
+from pathlib import Path
+
 import matplotlib.pyplot as plt
 import numpy as np
 
 import qprr
 from qprr.lie import rotation_exp
+
+# Figures go to docs/figures, or to $QPRR_FIGURES (the tests write to a temporary folder).
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
 
 ARMS = [
     ("tests/data/menagerie/ur5e.xml", "attachment_site"),  # a site
@@ -57,5 +63,6 @@ for ax, (path, ee) in zip(axes, ARMS, strict=True):
 axes[0].set_ylabel("tracked vs planned (mm)")
 axes[0].legend()
 fig.tight_layout()
-fig.savefig("docs/figures/robots.png", dpi=110)
-print("wrote docs/figures/robots.png")
+FIGURES.mkdir(parents=True, exist_ok=True)
+fig.savefig(FIGURES / "robots.png", dpi=110)
+print(f"wrote {FIGURES / 'robots.png'}")
