@@ -5,7 +5,9 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from qprr.backends.base import BackendResult
 from qprr.backends.native import BIG, FastBackend, _triu_pattern
 from qprr.errors import SolverError
 
@@ -27,33 +29,44 @@ class ClarabelBackend(FastBackend):
         super().__init__(name, settings)
         self._updatable = True
 
-    def _structure(self, n, A, lb, ub) -> tuple:
+    def _structure(self, n: int, A: np.ndarray | None, lb: np.ndarray | None,
+                   ub: np.ndarray | None) -> tuple[Any, ...]:
         meq = 0 if A is None else A.shape[0]
         if lb is None:
             return (n, meq, None, None)
+        assert ub is not None  # lb and ub: both set or both None
         return (n, meq, (np.abs(ub) < BIG).tobytes(), (np.abs(lb) < BIG).tobytes())
 
-    def _setup(self, P, q, A, b, lb, ub) -> None:
+    def _setup(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+               lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         import scipy.sparse as spa
 
         clarabel = self._native
         n = q.shape[0]
         self._meq = meq = 0 if A is None else A.shape[0]
-        self._fu = np.flatnonzero(np.abs(ub) < BIG) if lb is not None else np.zeros(0, int)
-        self._fl = np.flatnonzero(np.abs(lb) < BIG) if lb is not None else np.zeros(0, int)
+        if lb is not None:
+            assert ub is not None  # lb and ub: both set or both None
+            self._fu = np.flatnonzero(np.abs(ub) < BIG)
+            self._fl = np.flatnonzero(np.abs(lb) < BIG)
+        else:
+            self._fu = np.zeros(0, int)
+            self._fl = np.zeros(0, int)
         nu, nl = self._fu.size, self._fl.size
         self._n = n
         self._rows, self._cols, indptr = _triu_pattern(n)
         P_csc = spa.csc_matrix((P[self._rows, self._cols], self._rows, indptr), shape=(n, n))
         # Constraint matrix in CSC, column by column: A[:, j], then +1 (row meq + k) if ub_j is
         # finite, then −1 (row meq + nu + k') if lb_j is finite.
-        data, indices, indptr_a, a_pos = [], [], [0], []
-        row_u = {j: meq + k for k, j in enumerate(self._fu)}
-        row_l = {j: meq + nu + k for k, j in enumerate(self._fl)}
+        data: list[float] = []
+        indices: list[int] = []
+        indptr_a, a_pos = [0], []
+        # keys: the np.intp entries of _fu and _fl, looked up with the ints of range(n)
+        row_u: dict[int | np.integer[Any], int] = {j: meq + k for k, j in enumerate(self._fu)}
+        row_l: dict[int | np.integer[Any], int] = {j: meq + nu + k for k, j in enumerate(self._fl)}
         for j in range(n):
             for i in range(meq):
                 a_pos.append(len(data))
-                data.append(A[i, j])  # type: ignore[index]
+                data.append(A[i, j])  # type: ignore[index]  # meq > 0 only when A is set
                 indices.append(i)
             if j in row_u:
                 data.append(1.0)
@@ -81,13 +94,16 @@ class ClarabelBackend(FastBackend):
         self._model = solver
         self._updatable = bool(solver.is_data_update_allowed())
 
-    def _rhs(self, b, lb, ub) -> np.ndarray:
+    def _rhs(self, b: np.ndarray | None, lb: np.ndarray | None,
+             ub: np.ndarray | None) -> np.ndarray:
         parts = [] if b is None else [b]
         if lb is not None:
+            assert ub is not None  # lb and ub: both set or both None
             parts += [ub[self._fu], -lb[self._fl]]
         return np.concatenate(parts) if parts else np.zeros(0)
 
-    def _update(self, P, q, A, b, lb, ub) -> None:
+    def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         kwargs: dict[str, Any] = {"P": P[self._rows, self._cols], "q": q}
         if A is not None:
             self._Adata[self._a_pos] = A.T.ravel()
@@ -96,7 +112,7 @@ class ClarabelBackend(FastBackend):
             kwargs["b"] = self._rhs(b, lb, ub)
         self._model.update(**kwargs)
 
-    def _solve(self, initvals):
+    def _solve(self, initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:
         res = self._model.solve()
         if res.status != self._SOLVED:
             raise SolverError(self.name, f"not solved (status: {res.status})")
@@ -108,7 +124,9 @@ class ClarabelBackend(FastBackend):
         return np.array(res.x, dtype=np.float64), {"y": z[:meq], "z_box": z_box,
                                                    "iterations": res.iterations}
 
-    def solve(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+    def solve(self, P: ArrayLike, q: ArrayLike, A: ArrayLike | None, b: ArrayLike | None,
+              lb: ArrayLike | None, ub: ArrayLike | None,
+              initvals: np.ndarray | None = None) -> BackendResult:
         result = super().solve(P, q, A, b, lb, ub, initvals)
         if not self._updatable:
             self._key = None  # Clarabel refuses data updates: rebuild on the next call

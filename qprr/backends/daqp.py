@@ -36,7 +36,8 @@ class DaqpBackend(FastBackend):
     name = "daqp"
     module = "daqp"
 
-    def _setup(self, P, q, A, b, lb, ub) -> None:
+    def _setup(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+               lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         n = q.shape[0]
         self._ms = ms = n if lb is not None else 0
         meq = 0 if A is None else A.shape[0]
@@ -57,7 +58,8 @@ class DaqpBackend(FastBackend):
                                          f"{_DAQP_EXITFLAGS.get(exitflag, 'unknown')})")
         self._model = model
 
-    def _fill_bounds(self, b, lb, ub) -> None:
+    def _fill_bounds(self, b: np.ndarray | None, lb: np.ndarray | None,
+                     ub: np.ndarray | None) -> None:
         ms = self._ms
         if ms:  # DAQP takes ±1e20 and ±inf alike (its own infinity is 1e30)
             self._bu[:ms] = ub
@@ -66,11 +68,13 @@ class DaqpBackend(FastBackend):
             self._bu[ms:] = b
             self._bl[ms:] = b
 
-    def _update(self, P, q, A, b, lb, ub) -> None:
+    def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         self._fill(P, q, A, b, lb, ub)
         self._push()
 
-    def _fill(self, P, q, A, b, lb, ub) -> None:
+    def _fill(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+              lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         """Copy a problem of the kept structure into the buffers the model reads."""
         self._H[...] = P
         self._f[...] = q
@@ -92,7 +96,9 @@ class DaqpBackend(FastBackend):
             raise SolverError(self.name, f"update failed (exitflag {exitflag}: "
                                          f"{_DAQP_EXITFLAGS.get(exitflag, 'unknown')})")
 
-    def solve_trusted(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+    def solve_trusted(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None,
+                      b: np.ndarray | None, lb: np.ndarray | None, ub: np.ndarray | None,
+                      initvals: np.ndarray | None = None) -> BackendResult:
         """The per-step path: a problem that fits the kept model is copied into its buffers
         and solved in place; anything else (and any failure, retried on a fresh model) goes
         through :meth:`FastBackend.solve_trusted`, so answers and errors are the same."""
@@ -115,7 +121,7 @@ class DaqpBackend(FastBackend):
         extras["warm"], extras["retried"] = True, False
         return BackendResult(x, "solved", time.perf_counter() - start, extras)
 
-    def _solve(self, initvals):
+    def _solve(self, initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:
         x, _, exitflag, info = self._model.solve()
         if exitflag != 1:
             raise SolverError(self.name, f"not solved (exitflag {exitflag}: "

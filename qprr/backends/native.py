@@ -18,6 +18,7 @@ import time
 from typing import Any, ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qprr.backends.base import Backend, BackendResult, checked_result
 from qprr.backends.settings import settings_for
@@ -109,7 +110,8 @@ class FastBackend(Backend):
         if cls.__dict__.get("name"):
             FastBackend._registry[cls.name] = cls
 
-    def __new__(cls, name: str | None = None, settings: dict[str, Any] | None = None):
+    def __new__(cls, name: str | None = None,
+                settings: dict[str, Any] | None = None) -> FastBackend:
         if cls is FastBackend:
             sub = FastBackend._registry.get(str(name))
             if sub is None:
@@ -131,7 +133,7 @@ class FastBackend(Backend):
         self.per_problem_tolerances = settings is None
         self.builds = 0
         self.updates = 0
-        self._key: tuple | None = None
+        self._key: tuple[Any, ...] | None = None
         self._model: Any = None
 
     def __repr__(self) -> str:
@@ -150,7 +152,9 @@ class FastBackend(Backend):
         self._key = None
         self._drop()
 
-    def solve(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+    def solve(self, P: ArrayLike, q: ArrayLike, A: ArrayLike | None, b: ArrayLike | None,
+              lb: ArrayLike | None, ub: ArrayLike | None,
+              initvals: np.ndarray | None = None) -> BackendResult:
         """Solve min ½xᵀPx + qᵀx s.t. Ax = b, lb ≤ x ≤ ub, updating the kept model if it fits.
 
         ``initvals`` replaces the previous solution as primal warm start for osqp and proxqp;
@@ -176,7 +180,9 @@ class FastBackend(Backend):
                                          f"{np.flatnonzero(lb > ub).tolist()}")
         return self.solve_trusted(P, q, A, b, lb, ub, initvals)
 
-    def solve_trusted(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+    def solve_trusted(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None,
+                      b: np.ndarray | None, lb: np.ndarray | None, ub: np.ndarray | None,
+                      initvals: np.ndarray | None = None) -> BackendResult:
         """:meth:`solve` without its input checks, for inputs qprr has checked (see
         :meth:`qprr.backends.Backend.solve_trusted`): A has at least one row, lb ≤ ub."""
         key = self._structure(q.shape[0], A, lb, ub)
@@ -199,8 +205,10 @@ class FastBackend(Backend):
         extras["retried"] = retried
         return BackendResult(x=x, status="solved", solve_time=elapsed, extras=extras)
 
-    def _attempt(self, key: tuple, warm: bool, P, q, A, b, lb, ub,
-                 initvals) -> tuple[np.ndarray, dict[str, Any]]:
+    def _attempt(self, key: tuple[Any, ...], warm: bool, P: np.ndarray, q: np.ndarray,
+                 A: np.ndarray | None, b: np.ndarray | None, lb: np.ndarray | None,
+                 ub: np.ndarray | None,
+                 initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:
         """Update the kept model (warm) or set a new one up, and solve; on any failure drop the
         model and raise SolverError."""
         try:
@@ -227,14 +235,16 @@ class FastBackend(Backend):
     # --- what subclasses implement ---------------------------------------------------------
 
     def _structure(self, n: int, A: np.ndarray | None, lb: np.ndarray | None,
-                   ub: np.ndarray | None) -> tuple:
+                   ub: np.ndarray | None) -> tuple[Any, ...]:
         """What must stay equal for the kept model to be updated rather than rebuilt."""
         return (n, 0 if A is None else A.shape[0], lb is not None)
 
-    def _setup(self, P, q, A, b, lb, ub) -> None:
+    def _setup(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+               lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         raise NotImplementedError
 
-    def _update(self, P, q, A, b, lb, ub) -> None:
+    def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         raise NotImplementedError
 
     def _solve(self, initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:

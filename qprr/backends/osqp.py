@@ -72,14 +72,15 @@ class OsqpBackend(FastBackend):
     name = "osqp"
     module = "osqp"
 
-    def _tolerances(self, P, q, b) -> dict[str, float]:
+    def _tolerances(self, P: np.ndarray, q: np.ndarray, b: np.ndarray | None) -> dict[str, float]:
         """eps_abs and eps_rel for this problem: per problem, or the settings' own."""
         if self.per_problem_tolerances:
             return osqp_tolerances(P, q, b, self.settings, self.tolerance)
         return {"eps_abs": float(self.settings.get("eps_abs", 1e-3)),
                 "eps_rel": float(self.settings.get("eps_rel", 1e-3))}
 
-    def _setup(self, P, q, A, b, lb, ub) -> None:
+    def _setup(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+               lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         import scipy.sparse as spa
 
         osqp = self._native
@@ -91,6 +92,9 @@ class OsqpBackend(FastBackend):
         per_col = meq + int(box)
         settings = dict(self.settings)
         settings["verbose"] = False
+        A_csc: Any
+        lo: np.ndarray | None
+        up: np.ndarray | None
         if per_col:
             # Column j of [A; I]: rows 0..meq-1 (A[:, j]) and row meq + j (the box).
             self._Ad = np.empty((n, per_col))
@@ -118,17 +122,21 @@ class OsqpBackend(FastBackend):
         self._m = 0 if A_csc is None else A_csc.shape[0]
         self._problem = (P, q, A, b)
 
-    def _bounds(self, b, lb, ub) -> tuple[np.ndarray, np.ndarray]:
-        parts_l, parts_u = [], []
+    def _bounds(self, b: np.ndarray | None, lb: np.ndarray | None,
+                ub: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        parts_l: list[np.ndarray] = []
+        parts_u: list[np.ndarray] = []
         if b is not None:
             parts_l.append(b)
             parts_u.append(b)
         if lb is not None:
+            assert ub is not None  # lb and ub: both set or both None
             parts_l.append(_as_inf(lb))
             parts_u.append(_as_inf(ub))
         return np.concatenate(parts_l), np.concatenate(parts_u)
 
-    def _update(self, P, q, A, b, lb, ub) -> None:
+    def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         kwargs: dict[str, Any] = {"q": q, "Px": P[self._rows, self._cols]}
         if self._m:
             kwargs["l"], kwargs["u"] = self._bounds(b, lb, ub)
@@ -141,7 +149,7 @@ class OsqpBackend(FastBackend):
             self._model.update_settings(**self._eps)
         self._problem = (P, q, A, b)
 
-    def _solve(self, initvals):
+    def _solve(self, initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:
         if initvals is not None:
             self._model.warm_start(x=np.asarray(initvals, dtype=np.float64))
         res = self._model.solve(raise_error=False)

@@ -20,7 +20,8 @@ class PiqpBackend(FastBackend):
     name = "piqp"
     module = "piqp"
 
-    def _setup(self, P, q, A, b, lb, ub) -> None:
+    def _setup(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+               lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         piqp = self._native
         solver = piqp.DenseSolver()
         for key, value in self.settings.items():
@@ -35,19 +36,21 @@ class PiqpBackend(FastBackend):
                      x_u=None if ub is None else _as_inf(ub))
         self._model = solver
 
-    def _update(self, P, q, A, b, lb, ub) -> None:
+    def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         self._P[...] = P
         kwargs: dict[str, Any] = {"P": self._P, "c": q}
         if A is not None:
-            self._A[...] = A  # type: ignore[index]
+            self._A[...] = A  # type: ignore[index]  # self._A is set when A is
             kwargs["A"] = self._A
             kwargs["b"] = b
         if lb is not None:
+            assert ub is not None  # lb and ub: both set or both None
             kwargs["x_l"] = _as_inf(lb)
             kwargs["x_u"] = _as_inf(ub)
         self._model.update(**kwargs)
 
-    def _solve(self, initvals):
+    def _solve(self, initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:
         status = self._model.solve()
         if status != self._SOLVED:
             raise SolverError(self.name, f"not solved (status: {status})")

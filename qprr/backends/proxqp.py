@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from qprr.backends.native import FastBackend
@@ -25,7 +27,8 @@ class ProxqpBackend(FastBackend):
     name = "proxqp"
     module = "proxsuite"
 
-    def _setup(self, P, q, A, b, lb, ub) -> None:
+    def _setup(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+               lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         proxqp = self._native.proxqp
         n = q.shape[0]
         meq = 0 if A is None else A.shape[0]
@@ -41,10 +44,11 @@ class ProxqpBackend(FastBackend):
                 rho=qp.settings.default_rho)
         self._model = qp
 
-    def _update(self, P, q, A, b, lb, ub) -> None:
+    def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         self._model.update(H=P, g=q, A=A, b=b, l_box=lb, u_box=ub)
 
-    def _solve(self, initvals):
+    def _solve(self, initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:
         qp = self._model
         if initvals is None:
             qp.solve()

@@ -56,7 +56,9 @@ class QpsolversBackend(Backend):
     def __repr__(self) -> str:
         return f"QpsolversBackend({self.name!r})"
 
-    def solve(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+    def solve(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+              lb: np.ndarray | None, ub: np.ndarray | None,
+              initvals: np.ndarray | None = None) -> BackendResult:
         """Solve through qpsolvers; SolverError unless the solver reports success."""
         qpsolvers = qpsolvers_module()
         if A is None and lb is None and self.name in NEEDS_A_CONSTRAINT | NEEDS_A_BOX:

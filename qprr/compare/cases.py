@@ -85,7 +85,7 @@ def build_cases(config: CompareConfig) -> list[Case]:
                       qdot_max=robot.qdot_max.copy(), joint_names=tuple(robot.joint_names))
 
         def add(kind: str, index: int, label: str, q: np.ndarray, xi: np.ndarray,
-                robot: Robot = robot, name: str = name, common: dict = common) -> None:
+                robot: Robot = robot, name: str = name, common: dict[str, Any] = common) -> None:
             J = robot.fk_jacobian(q)[1]
             cases.append(Case(robot=name, kind=kind, index=index, label=label, J=J,
                               xi=np.asarray(xi, dtype=float), q=np.asarray(q, dtype=float),

@@ -80,7 +80,7 @@ def summarize(rows: Sequence[dict[str, Any]], by: Sequence[str] = ("solver", "va
     geometric mean of runtime (failures at :data:`~qprr.compare.TIME_LIMIT`), its ratio to the
     best group of the same level (and variant, when grouped by variant), median and p99 runtime
     over all calls, and median/max error against the closed form."""
-    groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
+    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r.get("record", "qp") == "qp" and r["expected"] == "feasible":
             groups[tuple(r[k] for k in by)].append(r)
@@ -107,7 +107,7 @@ def summarize(rows: Sequence[dict[str, Any]], by: Sequence[str] = ("solver", "va
             "max_error_rel": float(np.max(rel)) if rel.size else float("nan"),
         })
     peers = [k for k in by if k in ("level", "variant")]
-    best: dict[tuple, float] = {}
+    best: dict[tuple[Any, ...], float] = {}
     for s in out:
         k = tuple(s[p] for p in peers)
         best[k] = min(best.get(k, math.inf), s["sgm_runtime"])
@@ -137,7 +137,7 @@ def refusals(rows: Sequence[dict[str, Any]], by: Sequence[str] = ("solver", "lev
     (``fallback=False``); ``fallbacks``, the refused calls that qprr's default failure policy
     answered on an exact backend, with ``fallback_solvers`` counting which one, and
     ``refused_default``, those it could not answer either."""
-    groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
+    groups: dict[tuple[Any, ...], list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r.get("record", "qp") == "qp":
             groups[tuple(r[k] for k in by)].append(r)

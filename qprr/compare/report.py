@@ -258,7 +258,7 @@ def format_report(qp_rows: Sequence[dict[str, Any]], traj_rows: Sequence[dict[st
 
 def _cases_table(qp_rows: Sequence[dict[str, Any]]) -> str:
     seen: dict[str, dict[str, Any]] = {}
-    expected: dict[tuple[str, str], Counter] = defaultdict(Counter)
+    expected: dict[tuple[str, str], Counter[str]] = defaultdict(Counter)
     active: dict[str, int] = defaultdict(int)
     for r in qp_rows:
         seen.setdefault(r["case"], r)
@@ -279,7 +279,7 @@ def _cases_table(qp_rows: Sequence[dict[str, Any]]) -> str:
 
 
 def _infeasible_table(qp_rows: Sequence[dict[str, Any]], levels: Sequence[str]) -> str:
-    cnt: dict[tuple[str, str], Counter] = defaultdict(Counter)
+    cnt: dict[tuple[str, str], Counter[str]] = defaultdict(Counter)
     for r in qp_rows:
         if r["expected"] == "infeasible":
             cnt[r["solver"], r["level"]]["calls"] += 1
@@ -307,7 +307,7 @@ def _refusal_table(qp_rows: Sequence[dict[str, Any]]) -> str:
 
 
 def _failure_table(qp_rows: Sequence[dict[str, Any]]) -> str:
-    cnt: Counter = Counter()
+    cnt: Counter[tuple[Any, ...]] = Counter()
     for r in qp_rows:
         if r["expected"] == "feasible" and not r["found"]:
             msg = r["message"].replace("|", "/")[:100]

@@ -46,7 +46,7 @@ class _Recorder(Backend):
         self.inner = inner
         self.name = inner.name
         self.settings = inner.settings
-        self.problem: tuple | None = None
+        self.problem: tuple[Any, ...] | None = None
         self.result: BackendResult | None = None
         self.elapsed = float("nan")
 
@@ -54,7 +54,9 @@ class _Recorder(Backend):
     def tolerance(self) -> float:
         return self.inner.tolerance
 
-    def solve(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+    def solve(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+              lb: np.ndarray | None, ub: np.ndarray | None,
+              initvals: np.ndarray | None = None) -> BackendResult:
         self.problem = (P, q, A, b, lb, ub)
         start = time.perf_counter()
         try:
@@ -116,7 +118,9 @@ class _PolishIfConstrained(Backend):
         self.name = self.polished.name
         self.settings = self.polished.settings
 
-    def solve(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+    def solve(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+              lb: np.ndarray | None, ub: np.ndarray | None,
+              initvals: np.ndarray | None = None) -> BackendResult:
         constrained = A is not None or lb is not None or ub is not None
         inner = self.polished if constrained else self.unpolished
         return inner.solve(P, q, A, b, lb, ub, initvals)

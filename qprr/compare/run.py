@@ -60,7 +60,7 @@ def _run_task(task: tuple[str, Any], config: CompareConfig) -> list[dict[str, An
 
 
 def _execute(tasks: list[tuple[str, Any]], config: CompareConfig, joblib: Any
-             ) -> Iterable[list[dict]]:
+             ) -> Iterable[list[dict[str, Any]]]:
     if joblib is None:
         for task in tasks:
             yield _run_task(task, config)
