@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import copy
 import warnings
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import mujoco
 import numpy as np
@@ -169,7 +169,7 @@ class InverseDynamics:
             tau += self._hD * a
         if self._friction is not None:
             tau += self._friction * np.tanh(qdot_ref / FRICTION_VELOCITY)
-        return tau
+        return cast(np.ndarray, tau)
 
 
 def check_saturation(log: TrackingLog, summary: dict[str, Any], strict: bool) -> None:

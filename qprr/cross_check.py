@@ -21,6 +21,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -80,7 +81,7 @@ def active_mask(x: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None,
     if lb is None or ub is None:
         return np.zeros(x.shape, dtype=bool)
     scale = tol * np.maximum(1.0, np.abs(x).max(axis=-1, keepdims=True))
-    return (x <= lb + scale) | (x >= ub - scale)
+    return cast(np.ndarray, (x <= lb + scale) | (x >= ub - scale))
 
 
 def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,

@@ -8,7 +8,7 @@ redundant arm stays on one branch, and then sets θ̇*(t_k) = J^†(θ*(t_k)) ξ
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -78,7 +78,7 @@ def ik(
         g, J = robot.fk_jacobian(q, "body")
         err = body_error(g, g_target)
         if np.linalg.norm(err[:3]) < tol and np.linalg.norm(err[3:]) < tol:
-            return q
+            return cast(np.ndarray, q)
         if it == max_iter:
             break
         try:

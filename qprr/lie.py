@@ -9,7 +9,7 @@ below 1e-5 rad; both are tested against independent references in ``tests/test_l
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -118,7 +118,7 @@ def rotation_exp(w: np.ndarray) -> np.ndarray:
     w = np.asarray(w, dtype=np.float64)
     a, b, _ = _series(float(np.linalg.norm(w)))
     W = skew(w)
-    return np.eye(3) + a * W + b * (W @ W)
+    return cast(np.ndarray, np.eye(3) + a * W + b * (W @ W))
 
 
 def rotation_angles(R: np.ndarray) -> np.ndarray:
@@ -133,7 +133,7 @@ def rotation_angles(R: np.ndarray) -> np.ndarray:
     c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
     w = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
                   R[..., 1, 0] - R[..., 0, 1]], axis=-1)
-    return np.arctan2(0.5 * np.linalg.norm(w, axis=-1), c)
+    return cast(np.ndarray, np.arctan2(0.5 * np.linalg.norm(w, axis=-1), c))
 
 
 def rotation_angle(R: np.ndarray) -> float:
@@ -158,7 +158,7 @@ def rotation_log(R: np.ndarray) -> np.ndarray:
     axis = S[:, col] / np.linalg.norm(S[:, col])
     if axis @ vee < 0.0:
         axis = -axis
-    return theta * axis
+    return cast(np.ndarray, theta * axis)
 
 
 def exp(xi: np.ndarray) -> np.ndarray:

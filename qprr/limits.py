@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -110,7 +110,7 @@ class JointLimits(Constraint):
             raise InfeasibleError(
                 f"configuration outside its joint limits: {detail}. Start from a configuration "
                 "inside the limits (for instance robot.home).", joints, q[out])
-        return np.clip(q, self.q_min, self.q_max)
+        return cast(np.ndarray, np.clip(q, self.q_min, self.q_max))
 
     def bounds(
         self, q: np.ndarray | None = None, dt: float | None = None

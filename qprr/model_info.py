@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -147,7 +148,7 @@ def keyframe_id(model: mujoco.MjModel, name: str, *, required: bool) -> int:
     if k < 0 and required:
         keys = _names(model, mujoco.mjtObj.mjOBJ_KEY, model.nkey)
         raise ModelError(f"model has no keyframe {name!r}; its keyframes are {keys}.")
-    return k
+    return cast(int, k)
 
 
 def custom_numeric(model: mujoco.MjModel, name: str, n: int | None = None,
@@ -169,7 +170,7 @@ def custom_numeric(model: mujoco.MjModel, name: str, n: int | None = None,
     if n is None or data.size == n:
         return data
     if chain is not None and data.size == chain[1]:
-        return data[chain[0]]
+        return cast("np.ndarray | None", data[chain[0]])
     raise ModelError(f"custom numeric {name!r} has {data.size} values, expected {n} (one per "
                      "planned joint, in qpos order, or one per joint of the chain to the "
                      "end-effector).")
@@ -218,7 +219,7 @@ def arm_inertia(model: mujoco.MjModel, qpos: np.ndarray, dofs: np.ndarray) -> np
     mujoco.mj_forward(model, data)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, M)
-    return M[np.ix_(dofs, dofs)]
+    return cast(np.ndarray, M[np.ix_(dofs, dofs)])
 
 
 def effective_inertia(M: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -56,7 +56,7 @@ def motion_reference(motion: Any, dt: float | None, twist: str, frame: str) -> R
         exact = motion.body_twist if frame == "body" else motion.spatial_twist
 
         def twist_fn(t: float, k: int) -> np.ndarray:
-            return exact(t)
+            return cast(np.ndarray, exact(t))
 
         pose_fn = motion.pose
     else:
@@ -64,7 +64,7 @@ def motion_reference(motion: Any, dt: float | None, twist: str, frame: str) -> R
 
         def twist_fn(t: float, k: int) -> np.ndarray:
             # constant over segment k, including at its right end t_{k+1} (RK stages)
-            return table[min(k, len(table) - 1)]
+            return cast(np.ndarray, table[min(k, len(table) - 1)])
 
         pose_fn = motion.pose if is_path else waypoints.interpolate
         if is_path and twist == "log":

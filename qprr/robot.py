@@ -14,6 +14,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -257,7 +258,7 @@ class Robot:
         """The model's qpos (nq,) for planned joints q: ``qpos_ref`` with q at ``qpos_adr``."""
         out = self.qpos_ref.copy()
         out[self.qpos_adr] = q
-        return out
+        return cast(np.ndarray, out)
 
     @classmethod
     def load(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -93,7 +94,7 @@ class Solutions:
     @property
     def n_active(self) -> np.ndarray:
         """Number of joints at a bound, per row (K,)."""
-        return self.active.sum(axis=1)
+        return cast(np.ndarray, self.active.sum(axis=1))
 
     def __getitem__(self, k: int) -> Solution:
         return Solution(

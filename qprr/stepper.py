@@ -21,7 +21,7 @@ Example::
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -232,7 +232,7 @@ class Stepper:
         xi = finite_array(xi, "xi", ndim=2, bounded=True)
         if xi.shape[1] != 6:
             raise InputError("xi", f"expected twists of shape (K, 6), got {xi.shape}.")
-        return xi
+        return cast(np.ndarray, xi)
 
     def _many(self, q: np.ndarray, xi: np.ndarray, h: float | np.ndarray | None,
               chained: bool) -> tuple[np.ndarray, Solutions]:

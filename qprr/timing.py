@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -45,7 +46,7 @@ _H = 1e-3
 
 def _linear(tau: np.ndarray) -> np.ndarray:
     """σ(τ) = τ."""
-    return np.asarray(tau, dtype=np.float64).copy()
+    return cast(np.ndarray, np.asarray(tau, dtype=np.float64).copy())
 
 
 def _linear_d(tau: np.ndarray) -> np.ndarray:
@@ -60,7 +61,7 @@ def _linear_dd(tau: np.ndarray) -> np.ndarray:
 
 def _cubic(tau: np.ndarray) -> np.ndarray:
     """σ(τ) = 3τ² − 2τ³ (Lynch & Park §9.2.2.1, third-order polynomial, rest to rest)."""
-    return tau * tau * (3.0 - 2.0 * tau)
+    return cast(np.ndarray, tau * tau * (3.0 - 2.0 * tau))
 
 
 def _cubic_d(tau: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -78,7 +78,7 @@ def rotation_angles(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
                  axis=1)
     s = 0.5 * np.linalg.norm(w, axis=1)
     c = 0.5 * (np.trace(E, axis1=1, axis2=2) - 1.0)
-    return np.arctan2(s, c)
+    return cast(np.ndarray, np.arctan2(s, c))
 
 
 # -- argument checks --------------------------------------------------------------------------

@@ -17,7 +17,7 @@ Twists are (v, ω), SI units.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -94,12 +94,12 @@ class Waypoints:
     @property
     def t(self) -> np.ndarray:
         """Times t_k (N,), s (read-only)."""
-        return self._t
+        return cast(np.ndarray, self._t)
 
     @property
     def poses(self) -> np.ndarray:
         """Poses g_k (N, 4, 4) (read-only)."""
-        return self._poses
+        return cast(np.ndarray, self._poses)
 
     @property
     def n(self) -> int:
@@ -114,7 +114,7 @@ class Waypoints:
     @property
     def dt(self) -> np.ndarray:
         """Step lengths Δt_k = t_{k+1} − t_k (N−1,), s (read-only)."""
-        return self._dt
+        return cast(np.ndarray, self._dt)
 
     def __len__(self) -> int:
         return self.n
@@ -133,7 +133,7 @@ class Waypoints:
         """
         if not hasattr(path, "sample"):
             raise InputError("path", f"expected a qprr.paths.Path, got {type(path).__name__}.")
-        return path.sample(dt)
+        return cast(Waypoints, path.sample(dt))
 
     # ------------------------------------------------------------------ twists
     def _step_logs(self, frame: str) -> np.ndarray:
@@ -240,7 +240,7 @@ class Waypoints:
         logs = self._step_logs(frame)
         out = logs / self._dt[:, None]
         out.flags.writeable = False
-        return out
+        return cast(np.ndarray, out)
 
     # ------------------------------------------------------------------ continuous access
     def segment_index(self, t: float | np.ndarray) -> int | np.ndarray:

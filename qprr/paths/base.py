@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
@@ -29,7 +30,7 @@ def _rotation(R: np.ndarray, name: str) -> np.ndarray:
     g = np.eye(4)
     g[:3, :3] = a
     lie.check_pose(g, name)
-    return a.copy()
+    return cast(np.ndarray, a.copy())
 
 
 def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -79,7 +80,7 @@ class Path(ABC):
 
     def spatial_twist(self, t: float) -> np.ndarray:
         """ξ^s(t) = Ad_{g(t)} ξ^b(t), [ξ^s] = ġg⁻¹ (Lynch & Park §3.3.2), shape (6,)."""
-        return lie.adjoint(self.pose(t)) @ self.body_twist(t)
+        return cast(np.ndarray, lie.adjoint(self.pose(t)) @ self.body_twist(t))
 
     def twist(self, t: float, frame: str = "body") -> np.ndarray:
         """:meth:`body_twist` or :meth:`spatial_twist` by ``frame`` ("body" | "spatial")."""

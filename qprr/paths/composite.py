@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import bisect
 from collections.abc import Callable, Sequence
+from typing import cast
 
 import numpy as np
 
@@ -57,13 +58,14 @@ class FunctionPath(Path):
     def pose(self, t: float) -> np.ndarray:
         """g(t) from the callable, validated with :func:`qprr.lie.check_pose`."""
         tc = self._time(t)
-        return lie.check_pose(self._pose_fn(tc), f"pose(t={tc:.9g})").copy()
+        return cast(np.ndarray, lie.check_pose(self._pose_fn(tc), f"pose(t={tc:.9g})").copy())
 
     def body_twist(self, t: float) -> np.ndarray:
         """ξ^b(t): the given callable's, or the log difference of the class docstring."""
         tc = self._time(t)
         if self._twist_fn is not None:
-            return lie.check_vector(self._twist_fn(tc), 6, f"body_twist(t={tc:.9g})").copy()
+            return cast(np.ndarray, lie.check_vector(self._twist_fn(tc), 6,
+                                                     f"body_twist(t={tc:.9g})").copy())
         h, T = self.step, self.duration
         if tc - h >= 0.0 and tc + h <= T:
             # central: log(g(t−h)⁻¹ g(t+h)) / 2h
@@ -72,7 +74,8 @@ class FunctionPath(Path):
         sign = 1.0 if tc + 2.0 * h <= T else -1.0
         f1 = lie.log(g_inv @ self.pose(tc + sign * h))
         f2 = lie.log(g_inv @ self.pose(tc + sign * 2.0 * h))
-        return sign * (4.0 * f1 - f2) / (2.0 * h)  # one-sided second-order difference
+        # one-sided second-order difference
+        return cast(np.ndarray, sign * (4.0 * f1 - f2) / (2.0 * h))
 
 
 class PiecewisePath(Path):
@@ -124,7 +127,7 @@ class PiecewisePath(Path):
     @property
     def join_times(self) -> np.ndarray:
         """Times of the joins T_1, …, T_{m−1}, s."""
-        return self.starts[1:].copy()
+        return cast(np.ndarray, self.starts[1:].copy())
 
     def locate(self, t: float) -> tuple[int, float]:
         """(segment index i, local time t − T_i clamped to [0, duration_i]) for time t."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 from scipy.interpolate import CubicSpline
@@ -104,15 +105,15 @@ class JointLine(_JointMotion):
     def q(self, t: float | np.ndarray) -> np.ndarray:
         """θ0 + s(t)(θ1 − θ0)."""
         s = np.asarray(self.timing.s(self._clamp(t)))
-        return self.q0 + s[..., None] * self._dq
+        return cast(np.ndarray, self.q0 + s[..., None] * self._dq)
 
     def qdot(self, t: float | np.ndarray) -> np.ndarray:
         """ṡ(t)(θ1 − θ0)."""
-        return np.asarray(self.timing.sdot(self._clamp(t)))[..., None] * self._dq
+        return cast(np.ndarray, np.asarray(self.timing.sdot(self._clamp(t)))[..., None] * self._dq)
 
     def qddot(self, t: float | np.ndarray) -> np.ndarray:
         """s̈(t)(θ1 − θ0)."""
-        return np.asarray(self.timing.sddot(self._clamp(t)))[..., None] * self._dq
+        return cast(np.ndarray, np.asarray(self.timing.sddot(self._clamp(t)))[..., None] * self._dq)
 
 
 class JointSplineMotion(PiecewiseReference, _JointMotion):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
@@ -75,7 +76,7 @@ class StraightLine(Path):
         """g(t) (see the class docstring for the two interpolations)."""
         s = self.timing.s(self._time(t))
         if self.interpolation == "screw":
-            return self.g0 @ lie.exp(s * self._xi)  # g0 e^{s[ξ]}
+            return cast(np.ndarray, self.g0 @ lie.exp(s * self._xi))  # g0 e^{s[ξ]}
         R = self.g0[:3, :3] @ lie.rotation_exp(s * self._r)  # R0 e^{s[r]}
         return _pose(R, self.g0[:3, 3] + s * self._dp)  # p0 + s(p1 − p0)
 
@@ -219,7 +220,8 @@ class Circle(Path):
     def _R(self, alpha: float) -> np.ndarray:
         if self.orientation == "fixed":
             return self.rotation
-        return lie.rotation_exp(alpha * self.normal) @ self.rotation  # e^{α[n]} R0
+        # e^{α[n]} R0
+        return cast(np.ndarray, lie.rotation_exp(alpha * self.normal) @ self.rotation)
 
     def pose(self, t: float) -> np.ndarray:
         """g(t) = (R(t), c + r(cos φ u + sin φ w))."""

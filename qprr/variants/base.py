@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, fields
-from typing import ClassVar, NamedTuple
+from typing import ClassVar, NamedTuple, cast
 
 import numpy as np
 
@@ -135,7 +135,7 @@ class Variant:
     def gradient(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Gradient Pθ̇ + q of the QP's objective at θ̇."""
         qp = self.qp(J, xi)
-        return qp.P @ qdot + qp.q
+        return cast(np.ndarray, qp.P @ qdot + qp.q)
 
     def gradient_batch(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """:meth:`gradient` over a stack: J (K×m×n), ξ (K×m), θ̇ (K×n) → (K×n)."""

@@ -9,7 +9,7 @@ override of it and is consistent everywhere.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, cast
 
 import numpy as np
 from scipy.linalg import lapack
@@ -138,7 +138,7 @@ class DampedWeighted(Variant):
             add_to_diagonal(A, rho**2)
         else:
             A += rho**2 * np.linalg.inv(self.task_weight(m))
-        return WinvJt.dot(spd_solve(A, xi))
+        return cast(np.ndarray, WinvJt.dot(spd_solve(A, xi)))
 
     def _undamped(self, J: np.ndarray, xi: np.ndarray, W: np.ndarray | None,
                   W_chol: np.ndarray | None) -> np.ndarray:
@@ -168,7 +168,7 @@ class DampedWeighted(Variant):
         Jt = J.transpose(0, 2, 1)
         A = J @ Jt
         A += (rho**2)[:, None, None] * np.eye(J.shape[1])
-        return (Jt @ np.linalg.solve(A, xi[..., None]))[..., 0]
+        return cast(np.ndarray, (Jt @ np.linalg.solve(A, xi[..., None]))[..., 0])
 
     def closed_form_restricted(self, J: np.ndarray, xi: np.ndarray, free: np.ndarray,
                                x_fixed: np.ndarray) -> np.ndarray:
@@ -184,7 +184,7 @@ class DampedWeighted(Variant):
         if self.Wx is not None:
             r = self.task_weight(J.shape[0]) @ r
         reg = qdot if self.W is None else self.joint_weight(J.shape[1]) @ qdot
-        return J.T @ r + self.damping(J) ** 2 * reg
+        return cast(np.ndarray, J.T @ r + self.damping(J) ** 2 * reg)
 
     def gradient_batch(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """∇ = Jᵀ(Jθ̇ − ξ) + ρ_k²θ̇ over a stack (W = I, W_x = I; otherwise per problem)."""
@@ -192,7 +192,7 @@ class DampedWeighted(Variant):
             return super().gradient_batch(J, xi, qdot)
         r = np.einsum("kij,kj->ki", J, qdot) - xi
         rho2 = self.damping_batch(J) ** 2
-        return np.einsum("kij,ki->kj", J, r) + rho2[:, None] * qdot
+        return cast(np.ndarray, np.einsum("kij,ki->kj", J, r) + rho2[:, None] * qdot)
 
     def objective(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> float:
         r = xi - J @ qdot
@@ -203,7 +203,7 @@ class DampedWeighted(Variant):
     def strictly_convex(self, J: np.ndarray) -> bool:
         if self.damping(J) > 0.0:
             return True
-        return J.shape[0] >= J.shape[1] and singular_values(J)[-1] > 0.0
+        return cast(bool, J.shape[0] >= J.shape[1] and singular_values(J)[-1] > 0.0)
 
     def condition_bound(self, J: np.ndarray) -> float:
         """cond(P) ≤ (‖J‖_F² λ_max(W_x) + ρ² λ_max(W)) / (ρ² λ_min(W)) for P = JᵀW_xJ + ρ²W

@@ -6,6 +6,8 @@ or minimum-norm solution, so that round-off grows with cond(J), not cond(J)².
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 from scipy.linalg import lapack
 
@@ -43,7 +45,7 @@ def min_norm_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     _, x, info = lapack.dgels(A, rhs)
     if info != 0:
         raise np.linalg.LinAlgError(f"rank-deficient matrix in least squares (dgels info {info})")
-    return x[:n]
+    return cast(np.ndarray, x[:n])
 
 
 def triangular_solve(L: np.ndarray, b: np.ndarray, trans: int = 0) -> np.ndarray:
@@ -51,7 +53,7 @@ def triangular_solve(L: np.ndarray, b: np.ndarray, trans: int = 0) -> np.ndarray
     x, info = lapack.dtrtrs(L, b, lower=1, trans=trans)
     if info != 0:
         raise np.linalg.LinAlgError(f"singular triangular factor (dtrtrs info {info})")
-    return x
+    return cast(np.ndarray, x)
 
 
 def extreme_eigenvalues(W: np.ndarray) -> tuple[float, float]:

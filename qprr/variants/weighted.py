@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, cast
 
 import numpy as np
 
@@ -60,7 +60,7 @@ class Weighted(Variant):
         return identity_or(self.W, n)
 
     def _is_fat(self, J: np.ndarray) -> bool:
-        return J.shape[0] < J.shape[1]
+        return cast(bool, J.shape[0] < J.shape[1])
 
     def validate(self, J: np.ndarray) -> None:
         if self.W is not None:
@@ -100,8 +100,8 @@ class Weighted(Variant):
 
     def gradient(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         if self._is_fat(J):
-            return self.joint_weight(J.shape[1]) @ qdot
-        return J.T @ (J @ qdot - xi)
+            return cast(np.ndarray, self.joint_weight(J.shape[1]) @ qdot)
+        return cast(np.ndarray, J.T @ (J @ qdot - xi))
 
     def closed_form_restricted(
         self, J: np.ndarray, xi: np.ndarray, free: np.ndarray, x_fixed: np.ndarray
