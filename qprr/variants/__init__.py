@@ -60,10 +60,12 @@ def make(name: str, **kwargs: object) -> Variant:
 
 register("moore_penrose", lambda **_: MoorePenrose())
 register("damped", lambda *, rho=0.05, **_: Damped(rho=rho))
-register("weighted", lambda *, n, W=None, **_: Weighted(W=[1.0] * n if W is None else W))
+# (a list W is what the dataclasses accept: check_spd in __post_init__ makes it an array)
+register("weighted", lambda *, n, W=None, **_: Weighted(
+    W=[1.0] * n if W is None else W))  # type: ignore[arg-type]
 register("damped_weighted",
-         lambda *, n, rho=0.05, W=None, **_: DampedWeighted(W=[1.0] * n if W is None else W,
-                                                            rho=rho))
+         lambda *, n, rho=0.05, W=None, **_: DampedWeighted(
+             W=[1.0] * n if W is None else W, rho=rho))  # type: ignore[arg-type]
 
 __all__ = [
     "DEFAULT_RCOND",

@@ -161,7 +161,8 @@ class Variant:
 
 def restricted_by_substitution(
     J: np.ndarray, xi: np.ndarray, free: np.ndarray, x_fixed: np.ndarray,
-    W: np.ndarray | None, solve_free: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+    W: np.ndarray | None, solve_free: Callable[[np.ndarray, np.ndarray, np.ndarray | None],
+                                            np.ndarray],
 ) -> np.ndarray:
     r"""The restricted closed form of a weighted least-squares variant by substitution.
 

@@ -85,7 +85,8 @@ class Weighted(Variant):
             return np.zeros(0)
         if m < n and self.W is not None:
             self.joint_weight(n)  # W must be n×n (raises InputError)
-            L = self._W_chol
+            # set in __post_init__ whenever W is (object.__setattr__: not a dataclass field)
+            L = self._W_chol  # type: ignore[attr-defined]
             Jt = triangular_solve(L, J.T)  # J̃ᵀ = L⁻¹Jᵀ
             return triangular_solve(L, min_norm_solve(Jt.T, xi), trans=1)
         if m == n:
