@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -61,9 +62,10 @@ class Constraint(ABC):
         """q, checked against what the constraint requires of a configuration (nothing here)."""
         return q
 
-    def joint_name(self, i: int) -> str:
+    def joint_name(self, i: int | np.integer[Any]) -> str:
         """Name of joint i (its index when no names were given)."""
-        return str(self.names[i]) if self.names is not None else f"joint {i}"
+        # (i may be an np.intp from np.flatnonzero: it indexes a sequence as an int does)
+        return str(self.names[i]) if self.names is not None else f"joint {i}"  # type: ignore[index]
 
 
 def configuration_box(constraints: Sequence[Constraint]

@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from types import FrameType
 from typing import cast
 
 import numpy as np
@@ -119,12 +120,12 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     atol = ATOL if floor else 0.0  # a tolerance the caller chose is taken as it is
     tolerance = tol * scale + atol
     if floor and (deviation > tolerance).any():
-        for k in np.flatnonzero(deviation > tolerance):
-            rel = 10.0 * _EPS * variant.condition_bound(J[k])
+        for row in np.flatnonzero(deviation > tolerance):
+            rel = 10.0 * _EPS * variant.condition_bound(J[row])
             if rel > tol:
-                tolerance[k] = min(rel, MAX_RELATIVE) * scale[k] + atol
-                if rel > MAX_RELATIVE and deviation[k] > tolerance[k] and not problems[k]:
-                    problems[k] = (
+                tolerance[row] = min(rel, MAX_RELATIVE) * scale[row] + atol
+                if rel > MAX_RELATIVE and deviation[row] > tolerance[row] and not problems[row]:
+                    problems[row] = (
                         f"the check cannot decide: cond(P) ≈ {rel / (10 * _EPS):.1e}, so no "
                         f"backend's answer can be verified to better than {rel:.0e} relative; "
                         "the problem is numerically rank-deficient whatever rcond says: use "
@@ -147,7 +148,8 @@ def _closed(variant: Variant, J: np.ndarray, xi: np.ndarray, problems: list[str]
         bad = np.ones(len(J), dtype=bool)
     if bad.any():
         for i in np.flatnonzero(bad):
-            problems[i if idx is None else idx[i]] = SINGULAR
+            # (i, an np.intp, indexes a range or list as an int does)
+            problems[i if idx is None else idx[i]] = SINGULAR  # type: ignore[call-overload]
             out[i] = 0.0
     return out
 
@@ -171,7 +173,8 @@ def _certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     closed = np.empty((K, n))
     rows: np.ndarray | None = None  # None: every row (round one)
     for _ in range(2 * n + 2):
-        pick = (lambda a: a) if rows is None else (lambda a: a[rows])  # noqa: B023
+        pick: Callable[[np.ndarray], np.ndarray] = (
+            (lambda a: a) if rows is None else (lambda a: a[rows]))  # noqa: B023
         lo, hi = pick(at_lower), pick(at_upper)
         act = lo | hi
         ref = _references(variant, pick(J), pick(xi), act, hi, pick(lb), pick(ub),
@@ -273,6 +276,7 @@ def report(err: CrossCheckError, policy: str) -> None:
     pointing at the first caller outside qprr."""
     if policy == "raise":
         raise err
+    frame: FrameType | None
     level, frame = 1, sys._getframe()
     while frame is not None and frame.f_globals.get("__name__", "").partition(".")[0] == "qprr":
         frame, level = frame.f_back, level + 1

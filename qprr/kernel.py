@@ -153,10 +153,12 @@ class Kernel:
                                                "BackendResult")
             result.x = checked_result(solver.name, result.x, self.n)
             if box:
+                assert lb is not None and ub is not None  # box: both set
                 _within(solver.name, result.x, lb, ub)
             return result
         except SolverError:
-            if qp.A is not None and box and not _feasible(J, xi, lb, ub):
+            if qp.A is not None and box and lb is not None and ub is not None \
+                    and not _feasible(J, xi, lb, ub):
                 raise self._infeasible(J, xi, lb, ub) from None
             raise
 
@@ -192,16 +194,18 @@ class Kernel:
             return self.fall_back(J, xi, lb, ub, err)
         sol, chk = self._one(J, xi, result, lb, ub, self.backend.name)
         if chk is not None and chk.failed().size:
-            err = chk.error(0, self.backend.name, J)
-            if not isinstance(err, CrossCheckError):
-                raise err  # a singular closed form: no backend can change that
+            chk_err = chk.error(0, self.backend.name, J)
+            if not isinstance(chk_err, CrossCheckError):
+                raise chk_err  # a singular closed form: no backend can change that
             try:
-                return self.fall_back(J, xi, lb, ub, err)
+                return self.fall_back(J, xi, lb, ub, chk_err)
             except QprrError:
-                report(err, self.policy)  # raises (policy "raise"), or warns
+                report(chk_err, self.policy)  # raises (policy "raise"), or warns
         return sol
 
-    def _one(self, J, xi, result, lb, ub, name, fallback=None) -> tuple[Solution, Check | None]:
+    def _one(self, J: np.ndarray, xi: np.ndarray, result: BackendResult, lb: np.ndarray | None,
+             ub: np.ndarray | None, name: str,
+             fallback: str | None = None) -> tuple[Solution, Check | None]:
         sols, chk = self.check(J[None], xi[None], result.x[None],
                                None if lb is None else lb[None], None if ub is None else ub[None],
                                np.array([result.solve_time]), name,
@@ -248,7 +252,8 @@ class Kernel:
                 return None
         return self._fallbacks[name]
 
-    def _infeasible(self, J, xi, lb, ub) -> InfeasibleError:
+    def _infeasible(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray,
+                    ub: np.ndarray) -> InfeasibleError:
         n = J.shape[1]
         names = [self.constraints[0].joint_name(i) if self.constraints else f"joint {i}"
                  for i in range(n)]

@@ -17,6 +17,7 @@ from functools import cached_property
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from qprr.constraints import Constraint
 from qprr.errors import InfeasibleError, InputError
@@ -113,7 +114,7 @@ class JointLimits(Constraint):
         return cast(np.ndarray, np.clip(q, self.q_min, self.q_max))
 
     def bounds(
-        self, q: np.ndarray | None = None, dt: float | None = None
+        self, q: ArrayLike | None = None, dt: float | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Box lb ≤ θ̇ ≤ ub at configuration q for a step dt.
 
@@ -185,8 +186,9 @@ class JointLimits(Constraint):
     def _vel_ub(self) -> np.ndarray:
         return self._cache[2]
 
+    # (the base class's plain attribute; a cached_property can be set on an instance too)
     @cached_property
-    def bounded(self) -> bool:
+    def bounded(self) -> bool:  # type: ignore[override]
         """True when some joint has a finite position or velocity limit."""
         return bool(self._cache[0] or np.isfinite(self._vel_ub).any())
 

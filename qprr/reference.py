@@ -17,6 +17,7 @@ from typing import Any, cast
 import numpy as np
 
 from qprr.backends import Backend
+from qprr.constraints import Constraint
 from qprr.errors import InputError
 from qprr.lie import inverse, log, pose_error
 from qprr.limits import JointLimits
@@ -122,7 +123,8 @@ class RateField:
     :class:`~qprr.stepper.Stepper`, which keeps the solver model and Jacobian buffer)."""
 
     def __init__(self, robot: Robot, ref: Reference, variant: Variant, frame: str,
-                 limits: JointLimits | None, gain: float, backend: Backend, cross_check: str,
+                 limits: JointLimits | Constraint | list[Constraint] | None, gain: float,
+                 backend: Backend, cross_check: str,
                  fallback: bool = True):
         self.robot, self.ref, self.frame, self.gain = robot, ref, frame, gain
         self.stepper = Stepper(robot, variant, limits=limits, frame=frame, solver=backend,
@@ -137,6 +139,7 @@ class RateField:
         if self.gain:
             ref = self.ref  # g*(t): the sampled pose when t is the sample time t_k
             desired = ref.poses[k] if k < len(ref.t) and t == ref.t[k] else ref.pose(t)
+            assert g is not None  # the callers pass the current pose whenever the gain is set
             xi = xi + self.gain * _error_twist(g, desired, self.frame)
         return xi
 
@@ -149,7 +152,8 @@ class RateField:
         return self.stepper.solve(J, xi, q, dt)
 
 
-def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray], diags: list,
+def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray],
+                        diags: list[tuple[np.ndarray, float, int, float]],
                         frame: str, method: str) -> JointTrajectory:
     """Batch diagnostics after the loop: FK, task errors, σ_min and manipulability."""
     N = len(qs)

@@ -114,13 +114,14 @@ def resolved_rate(
     if hasattr(motion, "pose") and hasattr(motion, "t_start"):  # task-space paths, Waypoints
         q0 = initial_configuration(robot, motion.pose(motion.t_start), q0, strict=strict,
                                    limits=limits, solver=solver)
-    q0 = robot.check_q(q0, "q0")
+    q0 = robot.check_q(q0, "q0")  # type: ignore[arg-type]  # None: InputError there
     for c in constraints:
         q0 = c.check_configuration(q0)
     ref = motion_reference(motion, dt, twist, frame)
     field = RateField(robot, ref, variant, frame, limits, gain, trajectory_backend(solver),
                        cross_check, fallback)
     method = f"resolved_rate/{integrator}/{variant.name}"
+    step: Callable[..., StepResult]
     if integrator == "rk45":
         step = partial(_rk45_step, rtol=rtol, atol=atol)
     else:
@@ -137,6 +138,9 @@ def resolved_rate(
 
 
 StepResult = tuple[np.ndarray, np.ndarray, float, int, float]
+
+#: Per sample: (θ̇, deviation, active joints, solve time).
+Diag = tuple[np.ndarray, float, int, float]
 
 #: The configuration box (q_min, q_max) the limits keep, or None.
 Box = tuple[np.ndarray, np.ndarray] | None
@@ -156,7 +160,8 @@ def _rk4_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
     With limits, stage configurations are clipped into the limits, and a step whose combination
     would leave them falls back to a limit-respecting Euler step.
     """
-    clip = (lambda x: x) if box is None else (lambda x: np.clip(x, box[0], box[1]))
+    clip: Callable[[np.ndarray], np.ndarray] = (
+        (lambda x: x) if box is None else (lambda x: np.clip(x, box[0], box[1])))
     s1 = field(t, q, h, k)
     s2 = field(t + h / 2, clip(q + h / 2 * s1.qdot), h, k)
     s3 = field(t + h / 2, clip(q + h / 2 * s2.qdot), h, k)
@@ -172,10 +177,11 @@ def _rk4_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
 
 def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
                      box: Box, step: Callable[..., StepResult],
-                     progress: Callable[[float], None] | None = None):
+                     progress: Callable[[float], None] | None = None
+                     ) -> tuple[list[np.ndarray], list[Diag], QprrError | None]:
     """Fixed-step integration over the sample times; stops at the first failure."""
     qs = [q0]
-    diags: list[tuple[np.ndarray, float, int, float]] = []
+    diags: list[Diag] = []
     every = max(1, (len(t) - 1) // 100)
     for k in range(len(t) - 1):
         if progress is not None and k % every == 0:
@@ -204,7 +210,7 @@ def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
     a barrier under which the exact flow never reaches a limit; the result is clipped against
     the integrator's round-off.
     """
-    stats = {"dev": 0.0, "n_act": 0, "time": 0.0}
+    stats: dict[str, Any] = {"dev": 0.0, "n_act": 0, "time": 0.0}
     first: list[Solution] = []
     failure: list[QprrError] = []
 
@@ -236,7 +242,7 @@ def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
 
 
 def _node_rates(field: RateField, ref: Reference, qs: list[np.ndarray],
-                diags: list) -> QprrError | None:
+                diags: list[Diag]) -> QprrError | None:
     """Replace each sample's rate by J^†(θ_k) ξ(t_k) with the node twist, in one batch after
     the loop (:meth:`~qprr.stepper.Stepper.rates_at`, the cross-checks done together); the
     integration itself used the segment twists."""
@@ -244,9 +250,11 @@ def _node_rates(field: RateField, ref: Reference, qs: list[np.ndarray],
     K = len(qs)
     steps = np.diff(t)
     h = np.append(steps, steps[-1])[:K]
+    assert ref.node_twists is not None  # called only when the reference has node twists
     xi = np.array([field.twist(t[k], min(k, len(t) - 2),
                                field.robot.fk(qk) if field.gain else None, ref.node_twists[k])
                    for k, qk in enumerate(qs)])
+    error: QprrError | None
     try:
         sols = field.stepper.rates_at(np.array(qs), xi, h)
     except QprrError as err:

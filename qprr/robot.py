@@ -14,7 +14,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import cast
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -237,13 +237,13 @@ class Robot:
         self._jac_fn = mujoco.mj_jacSite if self.ee_kind == "site" else mujoco.mj_jacBody
         self._R, self._p = self.frame_views(d)
 
-    def __getstate__(self) -> dict:
+    def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         for key in ("_jac_world", "_qpos", "_R", "_p", "_jac_fn"):
             state.pop(key, None)
         return state
 
-    def __setstate__(self, state: dict) -> None:
+    def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self._bind_views()
 

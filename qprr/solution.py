@@ -133,12 +133,15 @@ class Solutions:
                 return None
             return np.concatenate([getattr(p, name) for p in parts])
 
+        def req(name: str) -> np.ndarray:  # a field that is never None
+            return np.concatenate([getattr(p, name) for p in parts])
+
         fallback = None
         if any(p.fallback is not None for p in parts):
             fallback = tuple(f for p in parts
                              for f in (p.fallback if p.fallback is not None else (None,) * len(p)))
-        return Solutions(cat("qdot"), cat("closed_form"), cat("deviation"), cat("tolerance"),
-                         cat("active"), cat("residual"), cat("solve_time"), parts[0].solver,
+        return Solutions(req("qdot"), cat("closed_form"), req("deviation"), req("tolerance"),
+                         req("active"), req("residual"), req("solve_time"), parts[0].solver,
                          cat("lb"), cat("ub"), fallback)
 
     def head(self, k: int) -> Solutions:

@@ -257,7 +257,8 @@ class Stepper:
             fallback: list[str | None] = [None] * (c1 - c0)
             for k in range(c0, c1):
                 qk = Q[k] if chained else q[k]
-                hk = float(steps[k]) if steps is not None else h
+                # h is an array exactly when steps is set
+                hk = float(steps[k]) if steps is not None else cast("float | None", h)
                 J = Js[k - c0]
                 robot.jacobian_into(qk, J, frame)
                 try:
@@ -274,11 +275,14 @@ class Stepper:
                     failure, c1 = err, k
                     break
                 if chained:
-                    Q[k + 1] = euler(qk, hk, X[k])
+                    # chained: run() passes a float h (None is refused there)
+                    Q[k + 1] = euler(qk, hk, X[k])  # type: ignore[arg-type]
             rows = slice(c0, c1)
+            # (mypy cannot count the star-unpacked pair (LB, UB) of a conditional)
             part, chk = kernel.check(Js[:c1 - c0], xi[rows], X[rows],
                                      *((None, None) if B is None else (B[rows, 0], B[rows, 1])),
-                                     T[rows], fallback=tuple(fallback) if any(fallback) else None)
+                                     T[rows], fallback=tuple(fallback) if any(fallback) else None,
+                                     )  # type: ignore[call-arg,misc]
             c0, part, redo = self._mend(part, chk, Js, xi, B, c0, c1)
             parts.append(part)
             if isinstance(redo, QprrError):
@@ -287,9 +291,10 @@ class Stepper:
                 failure = None  # (a later failure came from the steps this one discarded)
                 if chained:
                     Q[c0] = euler(Q[c0 - 1], self._h(steps, h, c0 - 1), redo)
+        # (the star-unpacked (LB, UB) again)
         sols = Solutions.concatenate(parts) if parts else kernel.check(
             Js[:0], xi[:0], X[:0], *((None, None) if B is None else (B[:0, 0], B[:0, 1])),
-            T[:0])[0]
+            T[:0])[0]  # type: ignore[call-arg]
         if failure is not None:
             k = len(sols)
             failure.step = k
@@ -326,7 +331,7 @@ class Stepper:
             return k + 1, mended, sol.qdot
         return c1, part, None
 
-    def _step(self, dt: float | None) -> float | None:
+    def _step(self, dt: float | np.ndarray | None) -> float | None:
         if dt is None:
             return self.dt
         return dt if type(dt) is float and 0.0 < dt < math.inf else check_positive(dt, "dt", "s")

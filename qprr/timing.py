@@ -207,15 +207,18 @@ class TimeScaling:
 
     def s(self, t: float | np.ndarray) -> float | np.ndarray:
         """s(t) = σ(t/T); a float for a scalar t, else an array shaped like t."""
-        return self._out(t, self.profile.s(self._tau(t)))
+        # the profiles take a float τ too (the scalar fast path of _tau)
+        return self._out(t, self.profile.s(self._tau(t)))  # type: ignore[arg-type]
 
     def sdot(self, t: float | np.ndarray) -> float | np.ndarray:
         """ṡ(t) = σ′(t/T)/T, 1/s (chain rule)."""
-        return self._out(t, self.profile.ds(self._tau(t)) / self.duration)
+        # the profiles take a float τ too (the scalar fast path of _tau)
+        return self._out(t, self.profile.ds(self._tau(t)) / self.duration)  # type: ignore[arg-type]
 
     def sddot(self, t: float | np.ndarray) -> float | np.ndarray:
         """s̈(t) = σ″(t/T)/T², 1/s²."""
-        return self._out(t, self.profile.dds(self._tau(t)) / self.duration**2)
+        # the profiles take a float τ too (the scalar fast path of _tau)
+        return self._out(t, self.profile.dds(self._tau(t)) / self.duration**2)  # type: ignore[arg-type]
 
     def __repr__(self) -> str:
         return f"TimeScaling({self.name!r}, duration={self.duration!r})"

@@ -252,7 +252,7 @@ class Waypoints:
         k = np.clip(np.searchsorted(self._t, a, side="right") - 1, 0, self.n - 2)
         return int(k) if np.ndim(t) == 0 else k
 
-    def _clamp(self, t: float | np.ndarray) -> np.ndarray:
+    def _clamp(self, t: ArrayLike) -> np.ndarray:
         a = np.asarray(t, dtype=np.float64)
         if not np.all(np.isfinite(a)):
             raise InputError("t", "contains NaN or inf; pass finite times.")
