@@ -12,11 +12,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from qprr.backends import Backend
+from qprr.constraints import Constraint
 from qprr.errors import InputError
 from qprr.lie import inverse, log, pose_error
 from qprr.limits import JointLimits
@@ -56,7 +57,7 @@ def motion_reference(motion: Any, dt: float | None, twist: str, frame: str) -> R
         exact = motion.body_twist if frame == "body" else motion.spatial_twist
 
         def twist_fn(t: float, k: int) -> np.ndarray:
-            return exact(t)
+            return cast(np.ndarray, exact(t))
 
         pose_fn = motion.pose
     else:
@@ -64,7 +65,7 @@ def motion_reference(motion: Any, dt: float | None, twist: str, frame: str) -> R
 
         def twist_fn(t: float, k: int) -> np.ndarray:
             # constant over segment k, including at its right end t_{k+1} (RK stages)
-            return table[min(k, len(table) - 1)]
+            return cast(np.ndarray, table[min(k, len(table) - 1)])
 
         pose_fn = motion.pose if is_path else waypoints.interpolate
         if is_path and twist == "log":
@@ -122,7 +123,8 @@ class RateField:
     :class:`~qprr.stepper.Stepper`, which keeps the solver model and Jacobian buffer)."""
 
     def __init__(self, robot: Robot, ref: Reference, variant: Variant, frame: str,
-                 limits: JointLimits | None, gain: float, backend: Backend, cross_check: str,
+                 limits: JointLimits | Constraint | list[Constraint] | None, gain: float,
+                 backend: Backend, cross_check: str,
                  fallback: bool = True):
         self.robot, self.ref, self.frame, self.gain = robot, ref, frame, gain
         self.stepper = Stepper(robot, variant, limits=limits, frame=frame, solver=backend,
@@ -137,6 +139,7 @@ class RateField:
         if self.gain:
             ref = self.ref  # g*(t): the sampled pose when t is the sample time t_k
             desired = ref.poses[k] if k < len(ref.t) and t == ref.t[k] else ref.pose(t)
+            assert g is not None  # the callers pass the current pose whenever the gain is set
             xi = xi + self.gain * _error_twist(g, desired, self.frame)
         return xi
 
@@ -149,7 +152,8 @@ class RateField:
         return self.stepper.solve(J, xi, q, dt)
 
 
-def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray], diags: list,
+def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray],
+                        diags: list[tuple[np.ndarray, float, int, float]],
                         frame: str, method: str) -> JointTrajectory:
     """Batch diagnostics after the loop: FK, task errors, σ_min and manipulability."""
     N = len(qs)

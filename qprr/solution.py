@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -93,7 +94,7 @@ class Solutions:
     @property
     def n_active(self) -> np.ndarray:
         """Number of joints at a bound, per row (K,)."""
-        return self.active.sum(axis=1)
+        return cast(np.ndarray, self.active.sum(axis=1))
 
     def __getitem__(self, k: int) -> Solution:
         return Solution(
@@ -132,12 +133,15 @@ class Solutions:
                 return None
             return np.concatenate([getattr(p, name) for p in parts])
 
+        def req(name: str) -> np.ndarray:  # a field that is never None
+            return np.concatenate([getattr(p, name) for p in parts])
+
         fallback = None
         if any(p.fallback is not None for p in parts):
             fallback = tuple(f for p in parts
                              for f in (p.fallback if p.fallback is not None else (None,) * len(p)))
-        return Solutions(cat("qdot"), cat("closed_form"), cat("deviation"), cat("tolerance"),
-                         cat("active"), cat("residual"), cat("solve_time"), parts[0].solver,
+        return Solutions(req("qdot"), cat("closed_form"), req("deviation"), req("tolerance"),
+                         req("active"), req("residual"), req("solve_time"), parts[0].solver,
                          cat("lb"), cat("ub"), fallback)
 
     def head(self, k: int) -> Solutions:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -45,7 +46,7 @@ _H = 1e-3
 
 def _linear(tau: np.ndarray) -> np.ndarray:
     """σ(τ) = τ."""
-    return np.asarray(tau, dtype=np.float64).copy()
+    return cast(np.ndarray, np.asarray(tau, dtype=np.float64).copy())
 
 
 def _linear_d(tau: np.ndarray) -> np.ndarray:
@@ -60,7 +61,7 @@ def _linear_dd(tau: np.ndarray) -> np.ndarray:
 
 def _cubic(tau: np.ndarray) -> np.ndarray:
     """σ(τ) = 3τ² − 2τ³ (Lynch & Park §9.2.2.1, third-order polynomial, rest to rest)."""
-    return tau * tau * (3.0 - 2.0 * tau)
+    return cast(np.ndarray, tau * tau * (3.0 - 2.0 * tau))
 
 
 def _cubic_d(tau: np.ndarray) -> np.ndarray:
@@ -206,15 +207,18 @@ class TimeScaling:
 
     def s(self, t: float | np.ndarray) -> float | np.ndarray:
         """s(t) = σ(t/T); a float for a scalar t, else an array shaped like t."""
-        return self._out(t, self.profile.s(self._tau(t)))
+        # the profiles take a float τ too (the scalar fast path of _tau)
+        return self._out(t, self.profile.s(self._tau(t)))  # type: ignore[arg-type]
 
     def sdot(self, t: float | np.ndarray) -> float | np.ndarray:
         """ṡ(t) = σ′(t/T)/T, 1/s (chain rule)."""
-        return self._out(t, self.profile.ds(self._tau(t)) / self.duration)
+        # the profiles take a float τ too (the scalar fast path of _tau)
+        return self._out(t, self.profile.ds(self._tau(t)) / self.duration)  # type: ignore[arg-type]
 
     def sddot(self, t: float | np.ndarray) -> float | np.ndarray:
         """s̈(t) = σ″(t/T)/T², 1/s²."""
-        return self._out(t, self.profile.dds(self._tau(t)) / self.duration**2)
+        # the profiles take a float τ too (the scalar fast path of _tau)
+        return self._out(t, self.profile.dds(self._tau(t)) / self.duration**2)  # type: ignore[arg-type]
 
     def __repr__(self) -> str:
         return f"TimeScaling({self.name!r}, duration={self.duration!r})"
