@@ -230,3 +230,11 @@ def effective_inertia(M: np.ndarray) -> np.ndarray:
     wrist far above ω².
     """
     return 1.0 / np.diag(np.linalg.inv(M))
+def contiguous(adr: np.ndarray) -> slice | np.ndarray:
+    """A slice when the addresses are contiguous (views, no copies in the hot path)."""
+    if adr.size and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size)):
+        return slice(int(adr[0]), int(adr[0]) + int(adr.size))
+    return adr
+
+
+

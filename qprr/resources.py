@@ -10,6 +10,7 @@ not installed (``PYTHONPATH=.``), ``qprr.models`` is not importable and the fold
 from __future__ import annotations
 
 import importlib.resources
+import os
 from pathlib import Path
 
 
@@ -26,4 +27,15 @@ def models_dir() -> Path:
     return Path(__file__).resolve().parent.parent / "models"
 
 
-__all__ = ["models_dir"]
+#: Folder of the shipped MJCF models: ``$QPRR_MODELS``, else the installed package
+#: ``qprr.models`` (the repository's top-level ``models/``, mapped into wheels, sdists and
+#: editable installs by ``pyproject.toml``), else ``models/`` next to a source checkout.
+MODELS_DIR = Path(os.environ.get("QPRR_MODELS", "") or models_dir())
+
+
+def available_models() -> list[str]:
+    """Names of the models shipped in :data:`MODELS_DIR` (file stems of ``*.xml``)."""
+    return sorted(p.stem for p in MODELS_DIR.glob("*.xml"))
+
+
+__all__ = ["MODELS_DIR", "available_models", "models_dir"]

@@ -23,30 +23,13 @@ from qprr import model_info as mi
 from qprr.errors import InputError, ModelError
 from qprr.lie import check_finite, check_vector
 from qprr.reprs import short_repr
-from qprr.resources import models_dir as _models_dir
+from qprr.resources import MODELS_DIR, available_models
 from qprr.validation import check_frame
-
-#: Folder of the shipped MJCF models: ``$QPRR_MODELS``, else the installed package
-#: ``qprr.models`` (the repository's top-level ``models/``, mapped into wheels, sdists and
-#: editable installs by ``pyproject.toml``), else ``models/`` next to a source checkout.
-MODELS_DIR = Path(os.environ.get("QPRR_MODELS", "") or _models_dir())
 
 #: Default closed-loop bandwidth ω (rad/s) of the tracking gains K_p = m ω², K_d = 2 m ω.
 DEFAULT_BANDWIDTH = 60.0
 
 _LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
-
-
-def available_models() -> list[str]:
-    """Names of the models shipped in :data:`MODELS_DIR` (file stems of ``*.xml``)."""
-    return sorted(p.stem for p in MODELS_DIR.glob("*.xml"))
-
-
-def _index(adr: np.ndarray) -> slice | np.ndarray:
-    """A slice when the addresses are contiguous (views, no copies in the hot path)."""
-    if adr.size and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size)):
-        return slice(int(adr[0]), int(adr[0]) + int(adr.size))
-    return adr
 
 
 @dataclass(eq=False, repr=False)
@@ -231,8 +214,8 @@ class Robot:
         d.qpos[:] = self.qpos_ref
         self._jac_world = np.empty((2, 3, self.model.nv))  # (J_p, J_ω), world axes
         self._qpos = d.qpos
-        self._qsel = _index(self.qpos_adr)
-        self._dsel = _index(self.dof_adr)
+        self._qsel = mi.contiguous(self.qpos_adr)
+        self._dsel = mi.contiguous(self.dof_adr)
         self._all_dofs = isinstance(self._dsel, slice) and self._dsel == slice(0, self.model.nv)
         self._jac_fn = mujoco.mj_jacSite if self.ee_kind == "site" else mujoco.mj_jacBody
         self._R, self._p = self.frame_views(d)
@@ -411,3 +394,6 @@ class Robot:
         lo = np.where(np.isfinite(self.q_min), self.q_min, -np.pi) + margin
         hi = np.where(np.isfinite(self.q_max), self.q_max, np.pi) - margin
         return rng.uniform(lo, hi)
+
+
+__all__ = ["DEFAULT_BANDWIDTH", "MODELS_DIR", "Robot", "available_models"]

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any, cast
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -37,9 +37,11 @@ from qprr.actuation import (
 )
 from qprr.errors import InputError, QprrError
 from qprr.lie import check_positive, check_vector
+from qprr.lie import rotation_angles as rotation_angles_of
 from qprr.robot import Robot
 from qprr.tracklog import TrackingLog
 from qprr.trajectory import JointTrajectory
+from qprr.validation import per_joint
 
 #: MuJoCo warnings that mean the simulation diverged (MuJoCo resets the state on them).
 _UNSTABLE_WARNINGS = (
@@ -67,46 +69,9 @@ class SimulationError(QprrError):
 
 
 def rotation_angles(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
-    """Batch rotation angles θ_k = ‖log(R_aₖᵀ R_bₖ)‖ ∈ [0, π] of stacks (N, 3, 3).
-
-    Uses θ = atan2(‖vee(E − Eᵀ)‖/2, (tr E − 1)/2) with E = R_aᵀR_b (Lynch & Park eq. 3.58 in
-    atan2 form, accurate near 0 and near π, unlike arccos alone).
-    """
-    E = np.einsum("kji,kjl->kil", Ra, Rb)
-    # vee(E − Eᵀ) = 2 sin θ · ω̂ (Lynch & Park eq. 3.53).
-    w = np.stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]],
-                 axis=1)
-    s = 0.5 * np.linalg.norm(w, axis=1)
-    c = 0.5 * (np.trace(E, axis1=1, axis2=2) - 1.0)
-    return cast(np.ndarray, np.arctan2(s, c))
-
-
-# -- argument checks --------------------------------------------------------------------------
-
-
-def _per_joint(value: Any, default: np.ndarray, n: int, name: str, *, positive: bool) -> np.ndarray:
-    """A scalar or (n,) array → (n,) float64; None → default. Rejects NaN and negatives."""
-    if value is None:
-        return np.array(default, dtype=np.float64)
-    try:
-        a = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InputError(name, f"expected a number or {n} numbers, got {value!r}.") from err
-    if a.ndim == 0:
-        a = np.full(n, float(a))
-    if a.shape != (n,):
-        raise InputError(name, f"expected a scalar or shape ({n},) (one per joint), got "
-                               f"shape {a.shape}.")
-    if np.any(np.isnan(a)):
-        raise InputError(name, "contains NaN.")
-    if positive and np.any(a <= 0.0):
-        raise InputError(name, f"must be > 0 (inf for unlimited), got {a}.")
-    if not positive:
-        if np.any(a < 0.0):
-            raise InputError(name, f"gains must be ≥ 0, got {a}.")
-        if not np.all(np.isfinite(a)):
-            raise InputError(name, "gains must be finite.")
-    return a
+    """Angles θ_k = ‖log(R_aₖᵀ R_bₖ)‖ ∈ [0, π] between two stacks of rotations (N, 3, 3)
+    (:func:`qprr.lie.rotation_angles` of the relative rotations)."""
+    return rotation_angles_of(np.einsum("kji,kjl->kil", Ra, Rb))
 
 
 def _as_reference(reference: Any, n: int) -> Any:
@@ -232,9 +197,9 @@ def track(
     """
     n = robot.n
     reference = _as_reference(reference, n)
-    Kp = _per_joint(kp, robot.kp, n, "kp", positive=False)
-    Kd = _per_joint(kd, robot.kd, n, "kd", positive=False)
-    lim = _per_joint(torque_limits, robot.torque_max, n, "torque_limits", positive=True)
+    Kp = per_joint(kp, robot.kp, n, "kp", positive=False)
+    Kd = per_joint(kd, robot.kd, n, "kd", positive=False)
+    lim = per_joint(torque_limits, robot.torque_max, n, "torque_limits", positive=True)
     lim = np.minimum(lim, robot.torque_max)
     if feedforward not in FEEDFORWARDS:
         raise InputError("feedforward", f"expected one of {FEEDFORWARDS}, got {feedforward!r}.")

@@ -83,6 +83,32 @@ def check_vector(x: ArrayLike, n: int, name: str, *, bounded: bool = False) -> n
     return finite_array(x, name, shape=(n,), bounded=bounded)
 
 
+def per_joint(value: Any, default: ArrayLike, n: int, name: str, *,
+              positive: bool) -> np.ndarray:
+    """A per-joint setting: a scalar or n numbers → (n,) float64; None → ``default``.
+
+    ``positive``: limits, > 0 (inf for none); otherwise gains, finite and ≥ 0. NaN is refused.
+    """
+    if value is None:
+        return np.array(default, dtype=np.float64)
+    a = real_array(value, name)
+    if a.ndim == 0:
+        a = np.full(n, float(a))
+    if a.shape != (n,):
+        raise InputError(name, f"expected a scalar or shape ({n},) (one per joint), got "
+                               f"shape {a.shape}.")
+    if np.any(np.isnan(a)):
+        raise InputError(name, "contains NaN.")
+    if positive and np.any(a <= 0.0):
+        raise InputError(name, f"must be > 0 (inf for unlimited), got {a}.")
+    if not positive:
+        if np.any(a < 0.0):
+            raise InputError(name, f"gains must be ≥ 0, got {a}.")
+        if not np.all(np.isfinite(a)):
+            raise InputError(name, "gains must be finite.")
+    return a
+
+
 def check_scalar(x: Any, name: str, *, low: float = -math.inf, high: float = math.inf,
                  low_open: bool = False, unit: str = "") -> float:
     """``x`` as a finite float in [low, high] (or (low, high] with ``low_open``)."""
@@ -168,5 +194,6 @@ __all__ = [
     "check_vector",
     "finite_array",
     "frozen",
+    "per_joint",
     "real_array",
 ]
