@@ -72,8 +72,10 @@ def check_finite(x: ArrayLike, name: str) -> np.ndarray:
     already is a float64 array)."""
     a = x if isinstance(x, np.ndarray) and x.dtype == np.float64 else real_array(x, name)
     # A finite sum proves every entry finite (NaN and ±inf propagate); only a non-finite sum,
-    # which finite entries can also give by overflow, needs the element-wise test.
-    if not math.isfinite(a.sum()) and not np.isfinite(a).all():
+    # which finite entries can also give by overflow (silenced), needs the element-wise test.
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = a.sum()
+    if not math.isfinite(total) and not np.isfinite(a).all():
         raise InputError(name, "contains NaN or inf; pass finite values.")
     return a
 
@@ -115,12 +117,12 @@ def check_scalar(x: Any, name: str, *, low: float = -math.inf, high: float = mat
     what = f" ({unit})" if unit else ""
     if isinstance(x, (bool, np.bool_)) or isinstance(x, (str, bytes)) or x is None:
         raise InputError(name, f"expected a number{what}, got {x!r}.")
+    if isinstance(x, complex) or np.iscomplexobj(x):
+        raise InputError(name, f"expected a real number{what}, got {x!r}.")
     try:
         v = float(x)
     except (TypeError, ValueError):
         raise InputError(name, f"expected a number{what}, got {x!r}.") from None
-    if isinstance(x, complex) or np.iscomplexobj(x):
-        raise InputError(name, f"expected a real number{what}, got {x!r}.")
     too_low = v <= low if low_open else v < low
     if not math.isfinite(v) or too_low or v > high:
         lo = "(" if low_open else "["

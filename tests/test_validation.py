@@ -116,8 +116,6 @@ def test_check_finite_keeps_a_float64_array_and_accepts_a_sum_that_overflows():
         assert check_finite(big, "x") is big
 
 
-@pytest.mark.xfail(strict=True, reason="qprr bug: check_finite's a.sum() overflows with a "
-                                       "RuntimeWarning on large finite entries")
 def test_check_finite_of_large_finite_entries_is_silent():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -225,8 +223,6 @@ def test_check_scalar_refuses_a_numpy_complex_scalar():
         refused("rho", check_scalar, np.complex128(1.0), "rho", match="real number")
 
 
-@pytest.mark.xfail(strict=True, reason="qprr bug: check_scalar calls float(x) before its "
-                                       "complex test, so numpy complex scalars warn first")
 def test_check_scalar_refuses_a_numpy_complex_scalar_silently():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
