@@ -11,7 +11,7 @@ Rows that share an active set share one batched closed form per round.
 
 The tolerance is relative, tol·‖θ̇_closed‖∞ + :data:`ATOL`. When the answers differ by more,
 it is raised to what round-off allows, 10·ε·cond(P) relative — but never beyond
-:data:`MAX_RELATIVE` (1e-6): a problem so ill-conditioned that no backend could be verified to
+:data:`MAX_RELATIVE` (1e-7): a problem so ill-conditioned that no backend could be verified to
 that is reported as one the check cannot decide, not accepted.
 """
 
@@ -34,7 +34,7 @@ ATOL = 1e-13
 
 #: The loosest relative tolerance the conditioning floor may reach before the check refuses to
 #: decide.
-MAX_RELATIVE = 1e-6
+MAX_RELATIVE = 1e-7
 
 _EPS = float(np.finfo(float).eps)
 
@@ -259,13 +259,18 @@ def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.
     wrong_hi = np.zeros_like(active)
     some = np.flatnonzero(active.any(axis=1))
     g = variant.gradient_batch(J[some], xi[some], ref[some])
+    # The scale of the gradient's terms, |∇f(0)| = |q| and |∇f(θ̇)| (both linear in ξ), so
+    # that the sign test means the same for a twist of 1 m/s and one of 1e-5 m/s.
+    scale = np.maximum(np.abs(g).max(axis=1, keepdims=True), np.abs(
+        variant.gradient_batch(J[some], xi[some], np.zeros_like(ref[some]))).max(
+            axis=1, keepdims=True))
     if variant.equality_constrained and J.shape[1] < J.shape[2]:
         for i, k in enumerate(some):  # fat J: the rows of Jθ̇ = ξ carry multipliers λ
             free = ~active[k]
             Jk = J[k][:, free] if free.any() else J[k]
             gk = g[i][free] if free.any() else g[i]
             g[i] = g[i] - J[k].T @ np.linalg.lstsq(Jk.T, gk, rcond=None)[0]
-    slack = tol * np.maximum(1.0, np.abs(g).max(axis=1, keepdims=True))
+    slack = tol * scale + 1e-300  # (a zero gradient: any sign is right)
     wrong_lo[some] = at_lower[some] & (g < -slack)
     wrong_hi[some] = at_upper[some] & (g > slack)
     return wrong_lo, wrong_hi

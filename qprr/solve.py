@@ -81,9 +81,9 @@ def solve(
             :class:`~qprr.backends.Backend`, or None for the default (daqp).
         cross_check: ``"raise"`` (default), ``"warn"`` or ``"off"``.
         tolerance: Relative cross-check tolerance on max |θ̇ − θ̇_closed| (of ‖θ̇_closed‖∞);
-            default 1e-8 for exact backends (daqp, quadprog), 1e-6 for the others, raised to
+            default 1e-8 for exact backends (daqp, quadprog), 1e-7 for the others, raised to
             10·ε·cond(P) when the QP is so ill-conditioned that no solver can do better, up to
-            1e-6: beyond that the check cannot decide and says so (CrossCheckError).
+            1e-7: beyond that the check cannot decide and says so (CrossCheckError).
         fallback: When the backend refuses the problem or its answer fails the check, retry on
             the exact backends (daqp, quadprog) and report it in ``Solution.fallback``.
 

@@ -486,8 +486,8 @@ def test_docs_quote_the_code():
     assert "(" + ", ".join(f'"{b}"' for b in PREFERENCE) + ")" in solvers
     for name in BACKENDS:
         b = QpsolversBackend(name)
-        assert b.tolerance == (1e-8 if name in EXACT_BACKENDS else 1e-6)
-    assert "`1e-8`" in solvers and "`1e-6`" in solvers
+        assert b.tolerance == (1e-8 if name in EXACT_BACKENDS else 1e-7)
+    assert "`1e-8`" in solvers and "`1e-7`" in solvers
 
     variants_md = (DOCS / "theory" / "variants.md").read_text()
     assert DEFAULT_RCOND == 1e-6 and "rcond=1e-6" in variants_md

@@ -76,7 +76,7 @@ class Backend:
 
     @property
     def tolerance(self) -> float:
-        return 1e-8 if self.exact else 1e-6
+        return 1e-8 if self.exact else 1e-7
 
     def solve(
         self,
