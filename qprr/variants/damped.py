@@ -125,6 +125,8 @@ class DampedWeighted(Variant):
             return np.zeros(0)
         if rho == 0.0:
             return self._undamped(J, xi, W, W_chol)
+        if rho * rho < 1e-6 * float(np.einsum("ij,ij->", J, J)):
+            return self._stacked(J, xi, rho, W, W_chol)
         if W is None:
             WinvJt = J.T
         else:
@@ -139,6 +141,24 @@ class DampedWeighted(Variant):
         else:
             A += rho**2 * np.linalg.inv(self.task_weight(m))
         return cast(np.ndarray, WinvJt.dot(spd_solve(A, xi)))
+
+    def _stacked(self, J: np.ndarray, xi: np.ndarray, rho: float, W: np.ndarray | None,
+                 W_chol: np.ndarray | None) -> np.ndarray:
+        """The damped minimizer as the least squares min ‖[L_xᵀJL⁻ᵀ; ρI] y − [L_xᵀξ; 0]‖,
+        θ̇ = L⁻ᵀy (W = LLᵀ, W_x = L_xL_xᵀ), by SVD: for ρ² < 1e-6‖J‖_F², where Jᵀ(JJᵀ + ρ²I)⁻¹ξ
+        loses digits to cancellation along the directions J nearly annihilates."""
+        m, n = J.shape
+        A, b = J, xi
+        if self.Wx is not None:
+            Lx = np.linalg.cholesky(self.task_weight(m))
+            A, b = Lx.T @ J, Lx.T @ xi
+        L = None
+        if W is not None:
+            L = np.linalg.cholesky(W) if W_chol is None else W_chol
+            A = triangular_solve(L, A.T).T  # A L⁻ᵀ
+        stacked = np.vstack([A, rho * np.eye(n)])
+        y = np.linalg.lstsq(stacked, np.concatenate([b, np.zeros(n)]), rcond=None)[0]
+        return y if L is None else triangular_solve(L, y, trans=1)
 
     def _undamped(self, J: np.ndarray, xi: np.ndarray, W: np.ndarray | None,
                   W_chol: np.ndarray | None) -> np.ndarray:
