@@ -9,8 +9,8 @@ leaves it — in a few rounds of a primal–dual active-set method started from 
 so that an iterative solver stopping just short of a bound is judged against the right formula.
 Rows that share an active set share one batched closed form per round.
 
-The tolerance is relative, tol·‖θ̇_closed‖∞ + :data:`ATOL`. When the answers differ by more,
-it is raised to what round-off allows, 10·ε·cond(P) relative — but never beyond
+The tolerance is relative, tol·‖θ̇_closed‖∞ + :data:`ATOL`·‖ξ‖∞/‖J‖max. When the answers differ
+by more, it is raised to what round-off allows, 10·ε·cond(P) relative — but never beyond
 :data:`MAX_RELATIVE` (1e-7): a problem so ill-conditioned that no backend could be verified to
 that is reported as one the check cannot decide, not accepted.
 """
@@ -29,7 +29,8 @@ import numpy as np
 from qprr.errors import CrossCheckError, CrossCheckWarning, QprrError, SingularJacobianError
 from qprr.variants import Variant
 
-#: Absolute part of the tolerance (for answers that are 0 or nearly so).
+#: The tolerance's floor for answers at or near 0, relative to the problem's own rate scale
+#: ‖ξ‖∞/‖J‖max (so that a twist of 1e-5 m/s is judged as one of 1 m/s).
 ATOL = 1e-13
 
 #: The loosest relative tolerance the conditioning floor may reach before the check refuses to
@@ -104,26 +105,30 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     """
     K, n = x.shape
     problems = [""] * K
+    xi_max = np.abs(xi).max(axis=1) if xi.shape[1] else np.zeros(K)
+    j_max = np.abs(J).max(axis=(1, 2)) if J.size else np.ones(K)
+    floor_abs = ATOL * xi_max / np.where(j_max > 0.0, j_max, 1.0)  # (K,), in rate units
     if lb is None or ub is None:  # no box: the variant's closed form is the reference
         closed = _closed(variant, J, xi, problems)
         active = np.zeros((K, n), dtype=bool)
     else:
-        closed, active = _certified(variant, J, xi, x, lb, ub, tol, problems)
+        closed, active = _certified(variant, J, xi, x, lb, ub, tol, problems, floor_abs)
     diff = np.abs(x - closed)
     deviation = diff.max(axis=1) if n else np.zeros(K)
     scale = np.abs(closed).max(axis=1) if n else np.zeros(K)
+    atol = floor_abs.copy() if floor else np.zeros(K)  # a chosen tolerance is taken as is
     for k in range(K):
         if not variant.strictly_convex(J[k]):  # the minimizer is unique only in task space:
             deviation[k] = float(np.abs(J[k] @ (x[k] - closed[k])).max())  # compare Jθ̇ there
             scale[k] = float(np.abs(J[k] @ closed[k]).max())
+            atol[k] = ATOL * xi_max[k] if floor else 0.0
     deviation[[p == SINGULAR for p in problems]] = np.inf
-    atol = ATOL if floor else 0.0  # a tolerance the caller chose is taken as it is
     tolerance = tol * scale + atol
     if floor and (deviation > tolerance).any():
         for row in np.flatnonzero(deviation > tolerance):
             rel = 10.0 * _EPS * variant.condition_bound(J[row])
             if rel > tol:
-                tolerance[row] = min(rel, MAX_RELATIVE) * scale[row] + atol
+                tolerance[row] = min(rel, MAX_RELATIVE) * scale[row] + atol[row]
                 if rel > MAX_RELATIVE and deviation[row] > tolerance[row] and not problems[row]:
                     problems[row] = (
                         f"the check cannot decide: cond(P) ≈ {rel / (10 * _EPS):.1e}, so no "
@@ -155,8 +160,8 @@ def _closed(variant: Variant, J: np.ndarray, xi: np.ndarray, problems: list[str]
 
 
 def _certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
-               lb: np.ndarray, ub: np.ndarray, tol: float,
-               problems: list[str]) -> tuple[np.ndarray, np.ndarray]:
+               lb: np.ndarray, ub: np.ndarray, tol: float, problems: list[str],
+               floor_abs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """References and certified active sets of K answers with boxes (the module docstring's
     active-set rounds). Round one takes the QP's own active sets for all rows at once; only the
     rows it does not certify go on to the next round."""
@@ -165,7 +170,7 @@ def _certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     # correct a joint an iterative solver left just short of its bound).
     s = np.abs(x).max(axis=1, keepdims=True)
     s *= 0.1 * tol
-    s += ATOL
+    s += floor_abs[:, None]
     at_upper = x >= ub - s
     at_lower = x <= lb + s
     at_lower &= ~at_upper
