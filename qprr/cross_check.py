@@ -9,8 +9,9 @@ leaves it — in a few rounds of a primal–dual active-set method started from 
 so that an iterative solver stopping just short of a bound is judged against the right formula.
 Rows that share an active set share one batched closed form per round.
 
-The tolerance is relative, tol·‖θ̇_closed‖∞ + :data:`ATOL`·‖ξ‖∞/‖J‖max. When the answers differ
-by more, it is raised to what round-off allows, 10·ε·cond(P) relative — but never beyond
+The tolerance is relative, tol·‖θ̇_closed‖∞ + :data:`ATOL` times the problem's rate scale
+(‖ξ‖∞/‖J‖max, or the box's largest bound or the answer's size when smaller). When the answers
+differ by more, it is raised to what round-off allows, 10·ε·cond(P) relative — but never beyond
 :data:`MAX_RELATIVE` (1e-7): a problem so ill-conditioned that no backend could be verified to
 that is reported as one the check cannot decide, not accepted.
 """
@@ -29,8 +30,9 @@ import numpy as np
 from qprr.errors import CrossCheckError, CrossCheckWarning, QprrError, SingularJacobianError
 from qprr.variants import Variant
 
-#: The tolerance's floor for answers at or near 0, relative to the problem's own rate scale
-#: ‖ξ‖∞/‖J‖max (so that a twist of 1e-5 m/s is judged as one of 1 m/s).
+#: The tolerance's floor for answers at or near 0, relative to the problem's own rate scale:
+#: ‖ξ‖∞/‖J‖max, or the box's largest finite bound or the answer's size when smaller (so that a
+#: twist of 1e-5 m/s, or a box of 1e-8 rad/s, is judged as the usual ones are).
 ATOL = 1e-13
 
 #: The loosest relative tolerance the conditioning floor may reach before the check refuses to
@@ -107,7 +109,12 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     problems = [""] * K
     xi_max = np.abs(xi).max(axis=1) if xi.shape[1] else np.zeros(K)
     j_max = np.abs(J).max(axis=(1, 2)) if J.size else np.ones(K)
-    floor_abs = ATOL * xi_max / np.where(j_max > 0.0, j_max, 1.0)  # (K,), in rate units
+    rates = xi_max / np.where(j_max > 0.0, j_max, 1.0)  # the rate scale ‖ξ‖∞/‖J‖max (K,)
+    if lb is not None and ub is not None:  # a box narrower than that scale sets the scale
+        edges = np.maximum(np.abs(lb), np.abs(ub))
+        rates = np.minimum(rates, np.where(np.isfinite(edges), edges, np.inf).max(axis=1))
+    # ... and never above the answer's own size (a floor for answers near 0, nothing more)
+    floor_abs = ATOL * np.minimum(rates, np.abs(x).max(axis=1) if n else 0.0)
     if lb is None or ub is None:  # no box: the variant's closed form is the reference
         closed = _closed(variant, J, xi, problems)
         active = np.zeros((K, n), dtype=bool)
