@@ -102,8 +102,8 @@ class Variant:
     def closed_form_restricted(self, J: np.ndarray, xi: np.ndarray, free: np.ndarray,
                                x_fixed: np.ndarray) -> np.ndarray:
         """The minimizer of the same objective with the joints not in ``free`` fixed at
-        ``x_fixed``: the reduced KKT system of the QP, [P_FF A_Fᵀ; A_F 0][x_F; λ] =
-        [−q_F − P_FB x_B; b − A_B x_B] (one direct solve).
+        ``x_fixed``: the reduced KKT system of the QP, ``[P_FF A_Fᵀ; A_F 0] [x_F; λ] =
+        [−q_F − P_FB x_B; b − A_B x_B]`` (one direct solve).
 
         Args:
             J: Jacobian (m×n).
@@ -171,7 +171,10 @@ def restricted_by_substitution(
     x_F = J_F^† ξ'' − W_FF⁻¹W_FB x_B (W = None: W = I, no coupling).
 
     Args:
-        J, xi, free, x_fixed: As in :meth:`Variant.closed_form_restricted`.
+        J: Jacobian (m×n).
+        xi: Twist (m,).
+        free: Boolean mask (n,) of the free joints.
+        x_fixed: Values of the fixed joints.
         W: The joint weight (n×n), or None for I.
         solve_free: ``(J_F, ξ'', W_FF or None) ↦ x_F``, the variant's closed form on J_F.
     """
