@@ -3,7 +3,8 @@
 Conventions for an example ``docs/examples/<name>.py`` (new examples are picked up without
 editing this file):
 
-* it runs from the repository root with no arguments and exits with status 0 within 120 s;
+* it runs from the repository root with no arguments and exits with status 0 within 240 s
+  (the step benchmark, the longest, takes about 100 s on a loaded 2-core machine);
 * it writes at least one figure ``<name>.<ext>`` or ``<name>_*.<ext>`` (png, svg, pdf or gif)
   into ``$QPRR_FIGURES`` (default ``docs/figures``), and every such file is non-empty. The
   tests point ``QPRR_FIGURES`` at a temporary folder, so running them leaves the tracked
@@ -26,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "docs" / "examples").glob("*.py"))
 FIGURES = ROOT / "docs" / "figures"
 FIGURE_SUFFIXES = {".png", ".svg", ".pdf", ".gif"}
-TIMEOUT = 120.0
+TIMEOUT = 240.0
 
 # ```python title="docs/examples/x.py" ... ``` (any fence of 3+ backticks, closed by the same)
 FENCE = re.compile(r'^(?P<fence>`{3,})python[^\n]*title="(?P<title>docs/examples/[^"]+\.py)"'
