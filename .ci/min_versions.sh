@@ -30,7 +30,7 @@ specs = list(project["dependencies"])
 for extra in sys.argv[2].split(","):
     specs += [s for s in project["optional-dependencies"][extra]
               if not s.startswith(("qprr", "piqp"))]
-specs += ["pytest>=7", "hypothesis>=6.80"]
+specs += ["pytest>=7", "hypothesis>=6.80", "mpmath>=1.3"]
 for spec in specs:
     m = re.fullmatch(r"([A-Za-z0-9_.\-]+)(\[[^\]]*\])?>=([0-9][^,;\s]*)", spec.strip())
     if m:
@@ -42,9 +42,9 @@ echo "== minimum versions"; cat "$work/minimums.txt"
 py="$work/venv/bin/python"
 "$py" -m pip install --quiet --upgrade pip
 # The constraint file pins every direct dependency to its declared minimum.
-PIP_CONSTRAINT="$work/minimums.txt" "$py" -m pip install --quiet "$repo[$extras]" pytest hypothesis
+PIP_CONSTRAINT="$work/minimums.txt" "$py" -m pip install --quiet "$repo[$extras]" pytest hypothesis mpmath
 "$py" -m pip uninstall --quiet --yes piqp
-"$py" -m pip list --format=freeze | grep -i -E "^(numpy|scipy|mujoco|qpsolvers|daqp|matplotlib|osqp|proxsuite|piqp|clarabel|quadprog|imageio|imageio-ffmpeg|joblib|tqdm|pandas|pytest|hypothesis)=="
+"$py" -m pip list --format=freeze | grep -i -E "^(numpy|scipy|mujoco|qpsolvers|daqp|matplotlib|osqp|proxsuite|piqp|clarabel|quadprog|imageio|imageio-ffmpeg|joblib|tqdm|pandas|pytest|hypothesis|mpmath)=="
 
 echo "== tests at the minimum versions"
 cd "$work"   # the installed wheel, not the checkout, is imported
