@@ -218,7 +218,10 @@ def arm_inertia(model: mujoco.MjModel, qpos: np.ndarray, dofs: np.ndarray) -> np
     data.qpos[:] = qpos
     mujoco.mj_forward(model, data)
     M = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, M)
+    if hasattr(data, "qM"):  # MuJoCo < 4: mj_fullM(m, dst, qM)
+        mujoco.mj_fullM(model, M, data.qM)
+    else:  # MuJoCo ≥ 4: mj_fullM(m, d, dst)
+        mujoco.mj_fullM(model, data, M)
     return cast(np.ndarray, M[np.ix_(dofs, dofs)])
 
 
