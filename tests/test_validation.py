@@ -219,7 +219,7 @@ def test_check_scalar_refuses_what_is_not_a_real_number(bad):
 
 def test_check_scalar_refuses_a_numpy_complex_scalar():
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", np.exceptions.ComplexWarning)
+        warnings.simplefilter("ignore", getattr(np, "exceptions", np).ComplexWarning)
         refused("rho", check_scalar, np.complex128(1.0), "rho", match="real number")
 
 
