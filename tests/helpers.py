@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, settings
 
 import qprr
@@ -52,3 +53,15 @@ def hsettings(n: int) -> settings:
 def examples(backend: str, exact: int = 30, iterative: int = 8) -> int:
     """Hypothesis example count: small for the iterative backends (they are slow)."""
     return exact if backend in EXACT_BACKENDS else iterative
+
+
+def raises_input(argument: str, fn, *args, **kwargs) -> qprr.InputError:
+    """The InputError of fn(*args, **kwargs): a ValueError and a QprrError naming argument."""
+    with pytest.raises(qprr.InputError) as info:
+        fn(*args, **kwargs)
+    err = info.value
+    assert isinstance(err, ValueError)
+    assert isinstance(err, qprr.QprrError)
+    assert err.argument == argument
+    assert argument in str(err)
+    return err

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import scipy.optimize
 from helpers import examples, hsettings, robot, tol_for
+from helpers import raises_input as _raises_input
 from hypothesis import given
 from hypothesis import strategies as st
 from kernel_helpers import reference_bounds
@@ -290,15 +291,6 @@ def _fat():
     return random_jacobian(rng, 6, 7), rng.standard_normal(6)
 
 
-def _raises_input(argument: str, fn, *args, **kwargs) -> qprr.InputError:
-    with pytest.raises(qprr.InputError) as info:
-        fn(*args, **kwargs)
-    err = info.value
-    assert isinstance(err, ValueError)
-    assert isinstance(err, qprr.QprrError)
-    assert err.argument == argument
-    assert argument in str(err)
-    return err
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from helpers import examples, hsettings, robot, tol_for
+from helpers import raises_input as _raises_input
 from hypothesis import given
 from hypothesis import strategies as st
 from variant_helpers import (
@@ -139,15 +140,6 @@ def _fat():
     return p.J, p.xi
 
 
-def _raises_input(argument: str, fn, *args, **kwargs) -> qprr.InputError:
-    with pytest.raises(qprr.InputError) as info:
-        fn(*args, **kwargs)
-    err = info.value
-    assert isinstance(err, ValueError)
-    assert isinstance(err, qprr.QprrError)
-    assert err.argument == argument
-    assert argument in str(err)
-    return err
 
 
 def test_non_spd_weights():

@@ -194,8 +194,7 @@ def format_report(qp_rows: Sequence[dict[str, Any]], traj_rows: Sequence[dict[st
                               for lv in levels)] for s in solvers]), ""]
     parts += ["## Max error against the closed form", "",
               "max |θ̇ − θ̇_closed| in rad/s, and in brackets relative to max(1, ‖θ̇_closed‖∞) "
-              "(the scale of qprr's cross-check tolerance; near singularities θ̇ reaches 1e4 "
-              "rad/s).", "",
+              "(near singularities θ̇ reaches 1e4 rad/s).", "",
               md_table(["solver", *levels],
                        [[s, *(f"{fmt(idx[s, lv]['max_error'], 'e')} "
                               f"({fmt(idx[s, lv]['max_error_rel'], 'e')})"
