@@ -39,7 +39,15 @@ ATOL = 1e-13
 #: decide.
 MAX_RELATIVE = 1e-7
 
+#: With a bound active, the check certifies the active set by the signs of its multipliers.
+#: Beyond this relative round-off 10·ε·cond(P) (cond(P) ≳ 4.5e11) those signs are not
+#: determined in double precision, so neither is the active set: the check cannot decide.
+MAX_RELATIVE_ACTIVE = 1e-3
+
 _EPS = float(np.finfo(float).eps)
+
+#: How the problem of a row the check cannot decide begins.
+UNDECIDED = "the check cannot decide"
 
 #: The problem of a row whose closed form is singular (it becomes a SingularJacobianError).
 SINGULAR = "the closed form is singular (the Jacobian lost rank)"
@@ -138,11 +146,30 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
                 tolerance[row] = min(rel, MAX_RELATIVE) * scale[row] + atol[row]
                 if rel > MAX_RELATIVE and deviation[row] > tolerance[row] and not problems[row]:
                     problems[row] = (
-                        f"the check cannot decide: cond(P) ≈ {rel / (10 * _EPS):.1e}, so no "
+                        f"{UNDECIDED}: cond(P) ≈ {rel / (10 * _EPS):.1e}, so no "
                         f"backend's answer can be verified to better than {rel:.0e} relative; "
                         "the problem is numerically rank-deficient whatever rcond says: use "
                         "qprr.Damped(rho=...) or a larger rcond")
+    if floor:
+        _undecidable_active_sets(variant, J, active, problems)
     return Check(closed, deviation, tolerance, problems, active)
+
+
+def _undecidable_active_sets(variant: Variant, J: np.ndarray, active: np.ndarray,
+                             problems: list[str]) -> None:
+    """Mark the rows whose active set cannot be certified: a bound is active and the QP is so
+    ill-conditioned (10·ε·cond(P) > :data:`MAX_RELATIVE_ACTIVE`) that the multipliers' signs,
+    and with them which joints belong at their bounds, are round-off."""
+    for row in np.flatnonzero(active.any(axis=1)):
+        if problems[row]:
+            continue
+        rel = 10.0 * _EPS * variant.condition_bound(J[row])
+        if rel > MAX_RELATIVE_ACTIVE:
+            problems[row] = (
+                f"{UNDECIDED}: a bound is active and cond(P) ≈ "
+                f"{rel / (10 * _EPS):.1e}, so the multipliers that certify which joints sit "
+                "at their bounds are round-off; the problem is numerically rank-deficient "
+                "whatever rcond says: use qprr.Damped(rho=...) or a larger rcond")
 
 
 def _closed(variant: Variant, J: np.ndarray, xi: np.ndarray, problems: list[str],
@@ -300,4 +327,5 @@ def report(err: CrossCheckError, policy: str) -> None:
     warnings.warn(str(err), CrossCheckWarning, stacklevel=level)
 
 
-__all__ = ["ATOL", "MAX_RELATIVE", "Check", "active_mask", "cross_check", "report"]
+__all__ = ["ATOL", "MAX_RELATIVE", "MAX_RELATIVE_ACTIVE", "UNDECIDED", "Check", "active_mask",
+           "cross_check", "report"]

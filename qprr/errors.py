@@ -108,6 +108,11 @@ class CrossCheckError(QprrError):
         self.deviation = float(deviation)
         self.tolerance = float(tolerance)
         self.solver = solver
+        if detail.startswith("the check cannot decide"):
+            super().__init__(
+                f"QP solution from {solver!r} cannot be verified ({detail}). Set "
+                "cross_check='warn' or 'off' to accept it unverified.")
+            return
         extra = f" ({detail})" if detail else ""
         super().__init__(
             f"QP solution from {solver!r} deviates from the closed form by {deviation:.3e} > "

@@ -27,7 +27,7 @@ from scipy.optimize import linprog
 
 from qprr.backends import FALLBACKS, Backend, BackendResult, backend, checked_result
 from qprr.constraints import Constraint
-from qprr.cross_check import Check, active_mask, cross_check, report
+from qprr.cross_check import UNDECIDED, Check, active_mask, cross_check, report
 from qprr.errors import (
     CrossCheckError,
     InfeasibleError,
@@ -199,8 +199,8 @@ class Kernel:
                 raise chk_err  # a singular closed form: no backend can change that
             try:
                 return self.fall_back(J, xi, lb, ub, chk_err)
-            except QprrError:
-                report(chk_err, self.policy)  # raises (policy "raise"), or warns
+            except QprrError as err:  # raise (policy "raise") or warn: the fallbacks' reason
+                report(err if isinstance(err, CrossCheckError) else chk_err, self.policy)
         return sol
 
     def _one(self, J: np.ndarray, xi: np.ndarray, result: BackendResult, lb: np.ndarray | None,
@@ -219,6 +219,7 @@ class Kernel:
         if not self.fallback:
             raise self._explained(J, err)
         reason = f"{self.backend.name}: {err}"
+        undecided: QprrError | None = None  # a fallback's check that cannot decide says why
         for name in FALLBACKS:
             if name == self.backend.name and err.__class__ is not CrossCheckError:
                 continue  # the same backend already failed (and retried on a fresh model)
@@ -232,7 +233,9 @@ class Kernel:
             sol, chk = self._one(J, xi, result, lb, ub, name, reason)
             if chk is None or not chk.failed().size:
                 return sol
-        raise self._explained(J, err)
+            if chk.problems[0].startswith(UNDECIDED) and undecided is None:
+                undecided = chk.error(0, name, J)
+        raise self._explained(J, undecided or err)
 
     def _explained(self, J: np.ndarray, err: QprrError) -> QprrError:
         """``err``, or SingularJacobianError when an equality-constrained problem failed on a

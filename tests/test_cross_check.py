@@ -77,3 +77,26 @@ def test_cross_check_equals_checked_solve(kind, boxes):
         assert dev[k] == pytest.approx(info.value.deviation, rel=1e-12)
         flagged = (dev > tol) | np.array([bool(p) for p in problems])
         assert flagged.tolist() == [i == k for i in range(len(sols))]
+
+
+def test_active_set_of_a_numerically_singular_qp_is_not_certified():
+    """cond(P) = cond(J)² = 2.5e15 with a bound active: the multipliers that would certify the
+    active set are round-off, so the check says it cannot decide, even for the exact answer."""
+    d = np.array([1.0, 0.5, 0.2, 1e-7, 5e-8, 2e-8])
+    J, xi = np.diag(d), 1e-6 * np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+    cap = np.abs(xi / d)
+    cap[0] *= 0.3
+    x = np.clip(xi / d, -cap, cap)  # the exact minimiser (J is diagonal)
+    v = qprr.MoorePenrose(rcond=1e-10)
+    chk = cross_check(v, J[None], xi[None], x[None], -cap[None], cap[None], 1e-8)
+    assert chk.deviation[0] <= chk.tolerance[0]
+    assert chk.problems[0].startswith("the check cannot decide: a bound is active")
+    lim = qprr.JointLimits(np.full(6, -np.inf), np.full(6, np.inf), cap)
+    with pytest.raises(qprr.CrossCheckError, match="cannot be verified"):
+        qprr.solve(J, xi, v, limits=lim)
+    # the same box on a well-conditioned J: the active set is certified
+    J2 = np.diag([1.0, 0.8, 0.6, 0.5, 0.4, 0.3])
+    lim2 = qprr.JointLimits(np.full(6, -np.inf), np.full(6, np.inf),
+                            0.5 * np.abs(np.linalg.solve(J2, xi)))
+    sol = qprr.solve(J2, xi, v, limits=lim2)
+    assert sol.active.all() and sol.fallback is None

@@ -728,6 +728,11 @@ def test_p1_no_silent_wrong_answer(p: Params) -> None:
 @given(params(solvers=tuple(BACKENDS)))
 @example(Params(m=6, n=7, vkind="d", rho=0.05, xi_scale=2e-5, solver="piqp"))
 @example(Params(m=6, n=7, vkind="d", rho=0.05, xi_scale=2e-5, solver="clarabel"))
+# The fuzz report's one wrong answer (12,000 cases): cond(P) = 1.7e15 with three bounds active;
+# clarabel and daqp fail, and quadprog's active set was accepted on round-off multipliers.
+@example(Params(m=6, n=6, rank="numdef", vkind="mp", rcond=1e-10, wkind="diag",
+                wcond=45.71609670789063, limits="tight", xi_scale=1.0810180377535904e-06,
+                seed=2671008078, solver="clarabel"))
 @example(Params(m=5, n=4, rank="numdef", vkind="w", rcond=1e-10, wcond=16.323152973240145,
                 xi_scale=0.018862057847841552, seed=2343973586, solver="quadprog"))  # 1.5e-3
 def test_p1_no_silent_wrong_answer_any_backend(p: Params) -> None:
