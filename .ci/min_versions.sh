@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Minimum versions: install every declared lower bound exactly (core and the video, compare,
 # solvers and dataframe extras) into a fresh virtualenv, then run the test suite there
-# (about 3 min to install and 9 min to test on 2 busy cores).
+# (about 4 min to install and 5 min to test on 2 busy cores).
 #
 # What runs: every test module except test_examples.py (the docs scripts: slow, and they
 # measure figures, not compatibility) and test_benchmarks.py (timing; the main job runs it).

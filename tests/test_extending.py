@@ -15,16 +15,23 @@ from qprr.compare import LIMIT_FACTORIES
 EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
 
 
+def run_example(name: str, folder: Path) -> dict:
+    """Run docs/examples/<name> with its figure written into ``folder`` (not docs/figures)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("QPRR_FIGURES", str(folder))
+        return runpy.run_path(str(EXAMPLES / name), run_name="example")
+
+
 @pytest.fixture(scope="module")
-def variant_run() -> dict:
-    out = runpy.run_path(str(EXAMPLES / "extend_variant.py"), run_name="example")
+def variant_run(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    out = run_example("extend_variant.py", tmp_path_factory.mktemp("figures"))
     yield out
     qprr.variants.VARIANTS.pop("manipulability_damped", None)
 
 
 @pytest.fixture(scope="module")
-def constraint_run() -> dict:
-    out = runpy.run_path(str(EXAMPLES / "extend_constraint.py"), run_name="example")
+def constraint_run(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    out = run_example("extend_constraint.py", tmp_path_factory.mktemp("figures"))
     yield out
     LIMIT_FACTORIES.pop("braking", None)
 

@@ -459,8 +459,11 @@ def test_default_gains_from_effective_inertia_at_home():
     model, data = _plain(MENAGERIE_UR5E)
     data.qpos[:] = r.home
     mujoco.mj_forward(model, data)
-    M = np.zeros((6, 6))
-    mujoco.mj_fullM(model, data, M)
+    M = np.zeros((6, 6))  # column by column with mj_mulM (independent of arm_inertia's mj_fullM)
+    for i, e in enumerate(np.eye(6)):
+        col = np.zeros(6)
+        mujoco.mj_mulM(model, data, col, e)
+        M[:, i] = col
     m = 1.0 / np.diag(np.linalg.inv(M))
     w = r.bandwidth
     assert w == qprr.robot.DEFAULT_BANDWIDTH
