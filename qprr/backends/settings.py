@@ -38,8 +38,8 @@ ACCURATE_SETTINGS: dict[str, dict[str, Any]] = {
         "eps_duality_gap_rel": 1e-13,
         "default_rho": 1e-12,
         "eps_dual_inf": 1e-14,
-        "max_iter": 1000,
-        "max_iter_in": 200,
+        "max_iter": 400,
+        "max_iter_in": 100,
     },
     "piqp": {
         "eps_abs": 1e-13,
