@@ -16,10 +16,10 @@ Categories:
 
 Command (from the repository root)::
 
-    PYTHONPATH=. python tests/fuzz_report.py --cases 1500 --seed 0 [--out report.json]
+    PYTHONPATH=. python tests/fuzz_report.py --cases 12000 --seed 0 [--out report.json]
 
-Measured on the shared 2-core machine (base kernel 5783495): 1,500 cases = 5,868 solves in
-672 s, most of it in a handful of ProxQP solves of 70–146 s (category ``slow``).
+12,000 cases take about 15 min on the shared 2-core machine under load (docs/solvers.md,
+"How the policy is tested", has the tally).
 """
 
 from __future__ import annotations
