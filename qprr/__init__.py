@@ -51,7 +51,15 @@ from qprr.stepper import Solutions, Stepper
 from qprr.timing import time_scaling
 from qprr.track import SaturationError, SaturationWarning, SimulationError, TrackingLog, track
 from qprr.trajectory import JointReference, JointSpline, JointTrajectory
-from qprr.variants import QP, Damped, DampedWeighted, MoorePenrose, Variant, Weighted
+from qprr.variants import (
+    QP,
+    AdaptiveDamped,
+    Damped,
+    DampedWeighted,
+    MoorePenrose,
+    Variant,
+    Weighted,
+)
 from qprr.waypoints import Waypoints
 
 __version__ = "0.1.0"
@@ -76,6 +84,7 @@ def __getattr__(name: str) -> Any:
 __all__ = [
     "FAST_BACKENDS",
     "QP",
+    "AdaptiveDamped",
     "Backend",
     "Circle",
     "CrossCheckError",

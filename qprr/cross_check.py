@@ -303,8 +303,8 @@ def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.
     scale = np.maximum(np.abs(g).max(axis=1, keepdims=True), np.abs(
         variant.gradient_batch(J[some], xi[some], np.zeros_like(ref[some]))).max(
             axis=1, keepdims=True))
-    if variant.equality_constrained and J.shape[1] < J.shape[2]:
-        for i, k in enumerate(some):  # fat J: the rows of Jθ̇ = ξ carry multipliers λ
+    for i, k in enumerate(some):  # Jθ̇ = ξ in the QP (fat J): its rows carry multipliers λ
+        if variant.task_equality(J[k]):
             free = ~active[k]
             Jk = J[k][:, free] if free.any() else J[k]
             gk = g[i][free] if free.any() else g[i]

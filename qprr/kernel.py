@@ -15,6 +15,10 @@ Every entry point — :func:`qprr.solve`, :class:`qprr.Stepper` (``step``, ``run
    on the exact backends of :data:`~qprr.backends.FALLBACKS` (daqp, quadprog) and, when one of
    them passes, returned with ``Solution.fallback`` saying why; otherwise the first error is
    raised. A problem that has no solution raises :class:`~qprr.errors.InfeasibleError` at once.
+
+With ``preserve_direction=True`` step 2 has a first stage: the largest α ∈ [0, 1] with
+Jθ̇ = αξ inside the box (an LP, :func:`qprr.direction.max_scale`); the variant's QP, its check
+and the failure policy then run on α ξ (``Solution.scale`` = α; the residual stays ‖Jθ̇ − ξ‖).
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from scipy.optimize import linprog
 from qprr.backends import FALLBACKS, Backend, BackendResult, backend, checked_result
 from qprr.constraints import Constraint
 from qprr.cross_check import UNDECIDED, Check, active_mask, cross_check, report
+from qprr.direction import check_preserve_direction, max_scale
 from qprr.errors import (
     CrossCheckError,
     InfeasibleError,
@@ -76,15 +81,18 @@ class Kernel:
         tolerance: Relative cross-check tolerance; None for the backend's (then the
             conditioning floor applies).
         fallback: Apply the failure policy (retry on the exact backends).
+        preserve_direction: Keep Jθ̇ parallel to ξ (Jθ̇ = αξ, α the largest in [0, 1] the
+            box allows; :mod:`qprr.direction`); MoorePenrose and Weighted only (InputError).
     """
 
     def __init__(self, variant: Variant, constraints: list[Constraint], solver: Backend, n: int,
                  *, cross_check: str = "raise", tolerance: float | None = None,
-                 fallback: bool = True) -> None:
+                 fallback: bool = True, preserve_direction: bool = False) -> None:
         self.variant, self.constraints, self.backend, self.n = variant, constraints, solver, n
         self.policy = cross_check
         self.tolerance = tolerance
         self.fallback = fallback
+        self.preserve_direction = check_preserve_direction(preserve_direction, variant)
         # Pass the box to the backend unless every constraint's bounds are infinite (a box
         # given without constraints, lb/ub to solve(), is always passed).
         self.bounded = not constraints or any(c.bounded for c in constraints)
@@ -134,8 +142,13 @@ class Kernel:
         """The variant's QP with the box through the backend (or ``solver``), unchecked; the
         answer lies within the box. ``equilibrate`` scales the objective by 1/max|P| and each
         equality row by 1/max|A_i| first (the same minimizer, for backends whose absolute
-        tolerances misjudge a badly scaled problem). Raises SolverError, InfeasibleError."""
+        tolerances misjudge a badly scaled problem). With ``preserve_direction`` the QP is that
+        of α ξ (:meth:`scale`), α in ``extras["scale"]``. Raises SolverError, InfeasibleError."""
         solver = self.backend if solver is None else solver
+        alpha = 1.0
+        if self.preserve_direction:
+            alpha = self.scale(J, xi, lb, ub)
+            xi = alpha * xi
         qp = self.variant.qp_into(J, xi, self._P, self._q)
         if equilibrate:
             qp = _equilibrated(qp)
@@ -155,6 +168,8 @@ class Kernel:
             if box:
                 assert lb is not None and ub is not None  # box: both set
                 _within(solver.name, result.x, lb, ub)
+            if self.preserve_direction:
+                result.extras["scale"] = alpha
             return result
         except SolverError:
             if qp.A is not None and box and lb is not None and ub is not None \
@@ -162,24 +177,45 @@ class Kernel:
                 raise self._infeasible(J, xi, lb, ub) from None
             raise
 
+    def scale(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
+              ub: np.ndarray | None) -> float:
+        """α of ``preserve_direction``: 1 without a box or when the variant's closed form lies
+        in it, else the LP's :func:`qprr.direction.max_scale`."""
+        check_preserve_direction(True, self.variant, J.shape)
+        if lb is None or ub is None or not self.bounded:
+            return 1.0
+        try:
+            x = self.variant.closed_form(J, xi)
+        except np.linalg.LinAlgError:
+            x = None
+        if x is not None and (lb <= x).all() and (x <= ub).all():
+            return 1.0
+        return max_scale(J, xi, lb, ub)
+
     # --- 3. the check ----------------------------------------------------------------------
 
     def check(self, J: np.ndarray, xi: np.ndarray, X: np.ndarray, LB: np.ndarray | None,
               UB: np.ndarray | None, T: np.ndarray, solver: str | None = None,
-              fallback: tuple[str | None, ...] | None = None) -> tuple[Solutions, Check | None]:
+              fallback: tuple[str | None, ...] | None = None,
+              scale: np.ndarray | None = None) -> tuple[Solutions, Check | None]:
         """K answers X (K×n) at J (K×m×n), ξ (K×m) as :class:`Solutions`, cross-checked
-        unless the policy is off (then the Check is None)."""
+        unless the policy is off (then the Check is None). ``scale`` (K,): the α of
+        ``preserve_direction``, each row checked as the QP of α ξ (the residual is against ξ)."""
         r = np.einsum("kij,kj->ki", J, X) - xi
         residual = np.sqrt(np.einsum("ki,ki->k", r, r))
         name = self.backend.name if solver is None else solver
+        rho = self.variant.damping_batch(J)
+        if scale is None:
+            scale = np.ones(len(X))
         if self.policy == "off":
             nan = np.full(len(X), np.nan)
             return Solutions(X, None, nan, nan.copy(), active_mask(X, LB, UB, self.tol),
-                             residual, T, name, LB, UB, fallback), None
-        chk = cross_check(self.variant, J, xi, X, LB, UB, self.tol,
+                             residual, T, name, LB, UB, fallback, rho, scale), None
+        scaled = xi if not self.preserve_direction else xi * scale[:, None]
+        chk = cross_check(self.variant, J, scaled, X, LB, UB, self.tol,
                           floor=self.tolerance is None)
         return Solutions(X, chk.closed, chk.deviation, chk.tolerance, chk.active, residual, T,
-                         name, LB, UB, fallback), chk
+                         name, LB, UB, fallback, rho, scale), chk
 
     # --- 4. one problem, with the failure policy -------------------------------------------
 
@@ -209,7 +245,8 @@ class Kernel:
         sols, chk = self.check(J[None], xi[None], result.x[None],
                                None if lb is None else lb[None], None if ub is None else ub[None],
                                np.array([result.solve_time]), name,
-                               None if fallback is None else (fallback,))
+                               None if fallback is None else (fallback,),
+                               np.array([result.extras.get("scale", 1.0)]))
         return sols[0], chk
 
     def fall_back(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
@@ -263,9 +300,12 @@ class Kernel:
         tight = [i for i in range(n) if lb[i] >= -1e-12 or ub[i] <= 1e-12]
         focus = tight or list(range(n))
         detail = ", ".join(f"{names[i]} ∈ [{lb[i]:.4g}, {ub[i]:.4g}]" for i in focus)
+        why = ("an equality-constrained variant" if self.variant.equality_constrained else
+               f"{type(self.variant).__name__} at ρ = 0 (σ_min ≥ its threshold: there it is "
+               "Moore–Penrose, Jθ̇ = ξ exactly)")
         return InfeasibleError(
             f"no joint rates satisfy Jθ̇ = ξ within the limits ({detail} rad/s). The task is "
-            "infeasible for an equality-constrained variant here; use a damped variant "
+            f"infeasible for {why} here; use a damped variant "
             "(qprr.Damped(rho=...)), which trades task error for feasibility.",
             [names[i] for i in focus],
             np.stack([lb[focus], ub[focus]], axis=1),

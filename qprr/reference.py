@@ -125,10 +125,11 @@ class RateField:
     def __init__(self, robot: Robot, ref: Reference, variant: Variant, frame: str,
                  limits: JointLimits | Constraint | list[Constraint] | None, gain: float,
                  backend: Backend, cross_check: str,
-                 fallback: bool = True):
+                 fallback: bool = True, preserve_direction: bool = False):
         self.robot, self.ref, self.frame, self.gain = robot, ref, frame, gain
         self.stepper = Stepper(robot, variant, limits=limits, frame=frame, solver=backend,
-                               cross_check=cross_check, fallback=fallback)
+                               cross_check=cross_check, fallback=fallback,
+                               preserve_direction=preserve_direction)
 
     def twist(self, t: float, k: int, g: np.ndarray | None, xi: np.ndarray | None = None
               ) -> np.ndarray:

@@ -56,6 +56,7 @@ def resolved_rate(
     atol: float = 1e-10,
     progress: Callable[[float], None] | None = None,
     strict: bool = False,
+    preserve_direction: bool = False,
 ) -> JointTrajectory:
     """Plan a joint trajectory by resolved rate: integrate θ̇ = J^†(θ) ξ(t).
 
@@ -93,6 +94,10 @@ def resolved_rate(
         atol: Absolute tolerance of ``"rk45"``.
         progress: Optional callable receiving the fraction of samples done (for a progress bar).
         strict: Refuse (InputError) rather than warn about a q0 off g*(t₀).
+        preserve_direction: Keep Jθ̇ parallel to ξ at every step (Jθ̇ = αξ with the largest
+            α ∈ [0, 1] the limits allow; MoorePenrose and Weighted only), see
+            :func:`qprr.solve`: where a limit binds the arm slows down along the path instead
+            of leaving it, and falls behind g*(t) (a gain K pulls it back along the path).
 
     Returns:
         A :class:`~qprr.trajectory.JointTrajectory` with θ_k, θ̇_k, task errors against g*(t_k),
@@ -119,7 +124,7 @@ def resolved_rate(
         q0 = c.check_configuration(q0)
     ref = motion_reference(motion, dt, twist, frame)
     field = RateField(robot, ref, variant, frame, limits, gain, trajectory_backend(solver),
-                       cross_check, fallback)
+                       cross_check, fallback, preserve_direction)
     method = f"resolved_rate/{integrator}/{variant.name}"
     step: Callable[..., StepResult]
     if integrator == "rk45":

@@ -27,6 +27,11 @@ class Solution:
         lb, ub: The bounds on θ̇ (None without limits).
         fallback: None when ``solver`` was the backend asked; else why that one's answer was
             not taken (its error), the answer coming from the exact backend ``solver``.
+        rho: The damping ρ of the objective at this J: 0.0 for MoorePenrose and Weighted, the
+            constant for Damped/DampedWeighted, ρ(J) for AdaptiveDamped (0.0 where σ_min is
+            at or above its threshold).
+        scale: α of ``preserve_direction=True`` (Jθ̇ = αξ, the largest α ∈ [0, 1] the bounds
+            allow); 1.0 otherwise.
     """
 
     qdot: np.ndarray
@@ -40,6 +45,8 @@ class Solution:
     lb: np.ndarray | None = None
     ub: np.ndarray | None = None
     fallback: str | None = None
+    rho: float = 0.0
+    scale: float = 1.0
 
     def __repr__(self) -> str:
         return (f"Solution(n={self.qdot.size}, solver={self.solver!r}, "
@@ -70,6 +77,8 @@ class Solutions:
         lb, ub: The boxes (K×n), or None without limits.
         fallback: Per row, None or why the asked backend's answer was not taken (see
             :attr:`Solution.fallback`); None when no row needed a fallback.
+        rho: The damping ρ per row (K,), see :attr:`Solution.rho` (zeros when not given).
+        scale: α per row (K,), see :attr:`Solution.scale` (ones when not given).
     """
 
     qdot: np.ndarray
@@ -83,6 +92,15 @@ class Solutions:
     lb: np.ndarray | None = None
     ub: np.ndarray | None = None
     fallback: tuple[str | None, ...] | None = None
+    rho: np.ndarray = None  # type: ignore[assignment]  # None: zeros (set in __post_init__)
+    scale: np.ndarray = None  # type: ignore[assignment]  # None: ones
+
+    def __post_init__(self) -> None:
+        K = self.qdot.shape[0]
+        if self.rho is None:
+            object.__setattr__(self, "rho", np.zeros(K))
+        if self.scale is None:
+            object.__setattr__(self, "scale", np.ones(K))
 
     def __repr__(self) -> str:
         return (f"Solutions(K={len(self)}, n={self.qdot.shape[1]}, solver={self.solver!r}, "
@@ -109,6 +127,8 @@ class Solutions:
             lb=None if self.lb is None else self.lb[k],
             ub=None if self.ub is None else self.ub[k],
             fallback=None if self.fallback is None else self.fallback[k],
+            rho=float(self.rho[k]),
+            scale=float(self.scale[k]),
         )
 
     @staticmethod
@@ -120,7 +140,7 @@ class Solutions:
         return Solutions(sol.qdot[None], row(sol.closed_form), np.array([sol.deviation]),
                          np.array([sol.tolerance]), sol.active[None], np.array([sol.residual]),
                          np.array([sol.solve_time]), sol.solver, row(sol.lb), row(sol.ub),
-                         (sol.fallback,))
+                         (sol.fallback,), np.array([sol.rho]), np.array([sol.scale]))
 
     @staticmethod
     def concatenate(parts: list[Solutions]) -> Solutions:
@@ -142,7 +162,7 @@ class Solutions:
                              for f in (p.fallback if p.fallback is not None else (None,) * len(p)))
         return Solutions(req("qdot"), cat("closed_form"), req("deviation"), req("tolerance"),
                          req("active"), req("residual"), req("solve_time"), parts[0].solver,
-                         cat("lb"), cat("ub"), fallback)
+                         cat("lb"), cat("ub"), fallback, req("rho"), req("scale"))
 
     def head(self, k: int) -> Solutions:
         """The first k rows."""
@@ -152,7 +172,8 @@ class Solutions:
         return Solutions(self.qdot[:k], cut(self.closed_form), self.deviation[:k],
                          self.tolerance[:k], self.active[:k], self.residual[:k],
                          self.solve_time[:k], self.solver, cut(self.lb), cut(self.ub),
-                         None if self.fallback is None else self.fallback[:k])
+                         None if self.fallback is None else self.fallback[:k], self.rho[:k],
+                         self.scale[:k])
 
 
 __all__ = ["Solution", "Solutions"]

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike
 
 from qprr.backends import Backend, resolve
 from qprr.cross_check import cross_check
+from qprr.direction import check_preserve_direction
 from qprr.errors import InputError
 from qprr.kernel import Kernel, as_constraints
 from qprr.solution import Solution
@@ -66,6 +67,7 @@ def solve(
     cross_check: str = "raise",
     tolerance: float | None = None,
     fallback: bool = True,
+    preserve_direction: bool = False,
 ) -> Solution:
     """Joint rates θ̇ = J^† ξ of a variant, solved as its QP and checked against its closed form.
 
@@ -86,6 +88,10 @@ def solve(
             1e-7: beyond that the check cannot decide and says so (CrossCheckError).
         fallback: When the backend refuses the problem or its answer fails the check, retry on
             the exact backends (daqp, quadprog) and report it in ``Solution.fallback``.
+        preserve_direction: Keep the task direction when a bound is active: the largest
+            α ∈ [0, 1] with Jθ̇ = αξ inside the bounds, then the least-norm (‖θ̇‖_W) θ̇ among
+            those (:mod:`qprr.direction`); ``Solution.scale`` = α. MoorePenrose and Weighted
+            on a square or fat J only (InputError otherwise).
 
     Returns:
         The checked :class:`~qprr.solution.Solution`.
@@ -110,8 +116,10 @@ def solve(
         q = check_vector(q, n, "q")
     constraints = as_constraints(limits, n)
     variant.validate(J)
+    check_preserve_direction(preserve_direction, variant, J.shape)
     kernel = Kernel(variant, constraints, resolve(solver), n, cross_check=cross_check,
-                    tolerance=tolerance, fallback=bool(fallback))
+                    tolerance=tolerance, fallback=bool(fallback),
+                    preserve_direction=preserve_direction)
     lb, ub = kernel.box(q, dt)
     return kernel.solve_checked(J, xi, lb, ub)
 

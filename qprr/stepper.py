@@ -27,6 +27,7 @@ import numpy as np
 
 from qprr.backends import Backend, resolve
 from qprr.cross_check import Check, report
+from qprr.direction import check_preserve_direction
 from qprr.errors import CrossCheckError, InputError, QprrError, SolverError
 from qprr.kernel import Kernel, as_constraints, euler
 from qprr.robot import Robot
@@ -62,6 +63,9 @@ class Stepper:
             :class:`~qprr.backends.Backend` used as is.
         cross_check: ``"raise"`` (default), ``"warn"`` or ``"off"``, as in :func:`qprr.solve`.
         tolerance: Cross-check tolerance, as in :func:`qprr.solve`.
+        fallback: The failure policy, as in :func:`qprr.solve`.
+        preserve_direction: Keep Jθ̇ parallel to ξ and scale it down (Jθ̇ = αξ, α ∈ [0, 1]
+            the largest the bounds allow, ``Solution.scale``), as in :func:`qprr.solve`.
 
     A Stepper holds one native solver model and one Jacobian buffer, and computes kinematics in
     the robot's ``MjData``: use one per trajectory, and give each thread its own Stepper and
@@ -84,6 +88,7 @@ class Stepper:
         cross_check: str = "raise",
         tolerance: float | None = None,
         fallback: bool = True,
+        preserve_direction: bool = False,
     ) -> None:
         variant = check_variant(variant)
         self.frame = check_frame(frame)
@@ -96,8 +101,9 @@ class Stepper:
         self.tolerance = check_tolerance(tolerance)
         self.kernel = Kernel(variant, constraints, self.backend, robot.n,
                              cross_check=cross_check, tolerance=self.tolerance,
-                             fallback=bool(fallback))
+                             fallback=bool(fallback), preserve_direction=preserve_direction)
         self._J = np.zeros((6, robot.n))
+        check_preserve_direction(preserve_direction, variant, self._J.shape)
         # The weights must fit n (and m = 6): checked here, once, as are all the damped variants'
         # checks. MoorePenrose and Weighted also test J's rank, on every call.
         variant.joint_weight(robot.n)
@@ -243,6 +249,7 @@ class Stepper:
         kernel, robot, frame = self.kernel, self.robot, self.frame
         X = np.empty((K, n))
         T = np.empty(K)
+        S = np.ones(K)  # α of preserve_direction per row
         B = None if not kernel.constraints else np.empty((K, 2, n))  # rows (lb, ub) per step
         Q = np.empty((K + 1, n)) if chained else q
         Js = np.empty((min(K, CHECK_CHUNK), 6, n))
@@ -268,9 +275,11 @@ class Stepper:
                     try:
                         result = kernel.solve(J, xi[k], lb, ub)
                         X[k], T[k] = result.x, result.solve_time
+                        S[k] = result.extras.get("scale", 1.0)
                     except SolverError as err:
                         sol = kernel.fall_back(J, xi[k], lb, ub, err)
                         X[k], T[k], fallback[k - c0] = sol.qdot, sol.solve_time, sol.fallback
+                        S[k] = sol.scale
                 except QprrError as err:
                     failure, c1 = err, k
                     break
@@ -282,7 +291,7 @@ class Stepper:
             part, chk = kernel.check(Js[:c1 - c0], xi[rows], X[rows],
                                      *((None, None) if B is None else (B[rows, 0], B[rows, 1])),
                                      T[rows], fallback=tuple(fallback) if any(fallback) else None,
-                                     )  # type: ignore[call-arg,misc]
+                                     scale=S[rows])  # type: ignore[call-arg,misc]
             c0, part, redo = self._mend(part, chk, Js, xi, B, c0, c1)
             parts.append(part)
             if isinstance(redo, QprrError):

@@ -9,6 +9,7 @@ MoorePenrose, square J    Jθ̇ = ξ                                      J⁻¹
 Damped(ρ)                 min ½‖ξ − Jθ̇‖² + ½ρ²‖θ̇‖²                    Jᵀ(JJᵀ + ρ²I)⁻¹ξ
 Weighted(W)               min ½θ̇ᵀWθ̇ s.t. Jθ̇ = ξ                        W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹ξ
 DampedWeighted(W, ρ)      min ½‖ξ − Jθ̇‖² + ½ρ²θ̇ᵀWθ̇                   W⁻¹Jᵀ(JW⁻¹Jᵀ + ρ²I)⁻¹ξ
+AdaptiveDamped(ρ_max, ε)  Damped with ρ² = ρ_max²(1 − σ_min²/ε²)₊        Jᵀ(JJᵀ + ρ(J)²I)⁻¹ξ
 ========================  ===========================================  ==========================
 
 J may be any m×n Jacobian, body (g⁻¹ġ = J^b θ̇) or spatial (ġg⁻¹ = J^s θ̇), with ξ in the same
@@ -25,6 +26,7 @@ from collections.abc import Callable
 
 from qprr.errors import InputError
 from qprr.validation import check_spd
+from qprr.variants.adaptive import AdaptiveDamped, adaptive_rho
 from qprr.variants.base import QP, Variant, restricted_by_substitution
 from qprr.variants.damped import Damped, DampedWeighted, check_rho
 from qprr.variants.weighted import DEFAULT_RCOND, MoorePenrose, Weighted
@@ -66,16 +68,21 @@ register("weighted", lambda *, n, W=None, **_: Weighted(
 register("damped_weighted",
          lambda *, n, rho=0.05, W=None, **_: DampedWeighted(
              W=[1.0] * n if W is None else W, rho=rho))  # type: ignore[arg-type]
+# ε = 2ρ_max: below ρ_max < ε/√2, where the gain bound is 1/(2ρ_max√(1 − ρ_max²/ε²)).
+register("adaptive_damped", lambda *, rho=0.05, threshold=None, **_: AdaptiveDamped(
+    rho, 2.0 * rho if threshold is None else threshold))
 
 __all__ = [
     "DEFAULT_RCOND",
     "QP",
     "VARIANTS",
+    "AdaptiveDamped",
     "Damped",
     "DampedWeighted",
     "MoorePenrose",
     "Variant",
     "Weighted",
+    "adaptive_rho",
     "check_rho",
     "check_spd",
     "make",

@@ -84,6 +84,20 @@ class Variant:
     def validate(self, J: np.ndarray) -> None:
         """Check that the variant applies to J (rank, weight sizes); raise a QprrError if not."""
 
+    def damping(self, J: np.ndarray) -> float:
+        """The damping ρ of the objective at J (:attr:`qprr.Solution.rho`): 0 for the
+        undamped variants; the damped ones override it."""
+        return 0.0
+
+    def damping_batch(self, J: np.ndarray) -> np.ndarray:
+        """:meth:`damping` over a stack J (K×m×n) → (K,)."""
+        return np.array([self.damping(Jk) for Jk in J], dtype=np.float64).reshape(len(J))
+
+    def task_equality(self, J: np.ndarray) -> bool:
+        """True when the QP at J has the equality Jθ̇ = ξ (its rows then carry multipliers in
+        the cross-check's KKT test): :attr:`equality_constrained` on a fat J by default."""
+        return self.equality_constrained and J.shape[0] < J.shape[1]
+
     def joint_weight(self, n: int) -> np.ndarray:
         """Joint-space weight W (n×n) of the objective; identity for unweighted variants."""
         return np.eye(n)
