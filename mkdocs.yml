@@ -57,6 +57,8 @@ nav:
       - Real robots (Menagerie, URDF): guide/robots.md
       - Resolved rate: guide/resolved_rate.md
       - Drift, singularities and convergence: guide/drift_and_singularities.md
+      - Adaptive damping: guide/adaptive_damping.md
+      - Direction-preserving limits: guide/preserve_direction.md
       - Benchmarks and solver comparison: guide/benchmarks.md
       - Extending qprr: guide/extending.md
   - QP backends: solvers.md
@@ -74,6 +76,7 @@ nav:
       - qprr.backends: api/backends.md
       - qprr.fastpath: api/fastpath.md
       - qprr.kernel: api/kernel.md
+      - qprr.direction: api/direction.md
       - qprr.cross_check: api/cross_check.md
       - qprr.solution: api/solution.md
       - qprr.solve: api/solve.md
