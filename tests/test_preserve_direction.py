@@ -196,3 +196,23 @@ def test_resolved_rate_stays_on_the_line(integrator: str) -> None:
 
     assert off_line(traj) < 0.05 * off_line(plain)
     assert traj.position_error.max() > 1e-3  # it fell behind g*(t): it only slowed down
+
+
+def test_compare_sweeps_it() -> None:
+    """qprr compare: the equality-constrained variants also as the two-stage solve, in every
+    limit mode with a box, matching the exact backend's certified closed form."""
+    from qprr.compare import CompareConfig, run_comparison
+
+    config = CompareConfig.quick(solvers=("daqp", "quadprog"), variants=("moore_penrose",),
+                                 limits=("none", "tight_velocity"), levels=("accurate",),
+                                 trajectory=False)
+    rows = run_comparison(config)
+    kept = [r for r in rows if r["preserve_direction"]]
+    assert kept and all(r["problem"].endswith("/preserve_direction") for r in kept)
+    assert {r["limits"] for r in kept} == {"tight_velocity"}
+    solved = [r for r in kept if r["status"] == "solved"]
+    assert solved and all(0.0 <= r["scale"] <= 1.0 for r in solved)
+    assert any(r["scale"] < 1.0 for r in solved)
+    assert all(r["error_closed_form_rel"] <= 1e-8 for r in solved if r["expected"] == "feasible")
+    assert all(r["scale"] == 1.0 and r["rho"] == 0.0 for r in rows
+               if not r["preserve_direction"] and r["status"] == "solved")

@@ -35,7 +35,8 @@ SGM_SHIFT = 10.0
 #: Backends without a tolerance setting: the same settings at every level.
 TOLERANCE_FREE = frozenset({"daqp", "quadprog", "qpoases"})
 
-VARIANTS: tuple[str, ...] = ("moore_penrose", "damped", "weighted", "damped_weighted")
+VARIANTS: tuple[str, ...] = ("moore_penrose", "damped", "weighted", "damped_weighted",
+                             "adaptive_damped")
 LIMIT_MODES: tuple[str, ...] = ("none", "robot", "tight_velocity", "near_position")
 
 #: Limit modes added with :func:`register_limits`: name → ``factory(case, config)`` returning
@@ -79,7 +80,11 @@ class CompareConfig:
         n_trajectory: Cases sampled along a resolved-rate trajectory per robot.
         n_random: Random configurations per robot.
         singular: Include :data:`~qprr.compare.SINGULAR_CONFIGURATIONS`.
-        rho: Damping ρ of the damped variants.
+        rho: Damping ρ of the damped variants (ρ_max of ``adaptive_damped``, whose threshold
+            is 2ρ).
+        preserve_direction: Also solve the equality-constrained variants (moore_penrose,
+            weighted) with ``preserve_direction=True`` in every limit mode with a box (on
+            m ≤ n): rows whose problem name ends in ``/preserve_direction``.
         dt: Step (s) that turns position limits into rate bounds.
         seed: Seed of the random cases.
         path_scale: Duration scale of :func:`qprr.demo.demo_path` for the sampled trajectory.
@@ -112,6 +117,7 @@ class CompareConfig:
     n_random: int = 6
     singular: bool = True
     rho: float = 0.05
+    preserve_direction: bool = True
     dt: float = 0.01
     seed: int = 0
     path_scale: float = 1.0

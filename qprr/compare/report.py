@@ -40,6 +40,8 @@ CSV_COLUMNS: tuple[str, ...] = (
     "cross_check", "n_active", "reference_n_active", "multipliers", "message",
     # refusals on well-posed problems, and the fallback that answered
     "condition_bound", "refused", "fallback",
+    # issue 10: the two-stage direction-preserving solve, the damping ρ and the scale α used
+    "preserve_direction", "rho", "scale",
 )
 TRAJECTORY_COLUMNS: tuple[str, ...] = (
     "solver", "variant", "level", "robot", "limits", "integrator", "dt", "status", "found",

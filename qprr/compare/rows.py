@@ -79,8 +79,8 @@ class _Reference:
     note: str = ""
 
 
-def _reference(case: Case, variant: Variant, limits: JointLimits | None, dt: float
-               ) -> _Reference:
+def _reference(case: Case, variant: Variant, limits: JointLimits | None, dt: float,
+               preserve_direction: bool = False) -> _Reference:
     """The closed form on the active set certified from an exact backend (daqp, else
     quadprog), or why there is none."""
     exact = [s for s in ("daqp", "quadprog") if s in installed_backends()]
@@ -90,7 +90,8 @@ def _reference(case: Case, variant: Variant, limits: JointLimits | None, dt: flo
         warnings.simplefilter("always", CrossCheckWarning)
         try:
             sol = solve(case.J, case.xi, variant, limits=limits, q=case.q, dt=dt,
-                        solver=QpsolversBackend(exact[0], {}), cross_check="warn")
+                        solver=QpsolversBackend(exact[0], {}), cross_check="warn",
+                        preserve_direction=preserve_direction)
         except SingularJacobianError as err:
             return _Reference("singular", note=str(err))
         except InfeasibleError as err:
@@ -141,11 +142,15 @@ def backend_for(solver: str, level: str, config: CompareConfig) -> Backend:
 
 def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
            limits: JointLimits | None, ref: _Reference, solver: str, level: str,
-           backend: Backend | SolverError, config: CompareConfig) -> dict[str, Any]:
-    """Solve one QP with ``backend`` through :func:`qprr.solve` and describe the call."""
+           backend: Backend | SolverError, config: CompareConfig,
+           preserve_direction: bool = False) -> dict[str, Any]:
+    """Solve one QP with ``backend`` through :func:`qprr.solve` and describe the call
+    (``preserve_direction``: the two-stage solve, problem name ``…/preserve_direction``)."""
     nan = float("nan")
+    problem = f"{case.name}/{variant_name}/{mode}" + ("/preserve_direction"
+                                                      if preserve_direction else "")
     row: dict[str, Any] = {
-        "record": "qp", "problem": f"{case.name}/{variant_name}/{mode}", "solver": solver,
+        "record": "qp", "problem": problem, "solver": solver,
         "settings": level, "runtime": nan, "found": False, "primal_residual": math.inf,
         "dual_residual": math.inf, "duality_gap": math.inf, "case": case.name,
         "robot": case.robot, "kind": case.kind, "index": case.index, "variant": variant_name,
@@ -154,7 +159,8 @@ def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
         "error_closed_form": nan, "error_closed_form_rel": nan, "deviation": nan,
         "cross_check": "", "n_active": 0, "reference_n_active": ref.n_active,
         "multipliers": "", "message": "", "condition_bound": variant.condition_bound(case.J),
-        "refused": False, "fallback": "",
+        "refused": False, "fallback": "", "preserve_direction": preserve_direction,
+        "rho": nan, "scale": nan,
     }
     if isinstance(backend, SolverError):
         row.update(status="missing", message=str(backend))
@@ -165,7 +171,8 @@ def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
         warnings.simplefilter("always", CrossCheckWarning)
         try:
             sol = solve(case.J, case.xi, variant, limits=limits, q=case.q, dt=config.dt,
-                        solver=rec, cross_check="warn", fallback=False)
+                        solver=rec, cross_check="warn", fallback=False,
+                        preserve_direction=preserve_direction)
             status, message = "solved", ""
         except SingularJacobianError as err:
             status, message = "singular", str(err)
@@ -178,21 +185,25 @@ def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
         except Exception as err:  # a backend's own exception type: still a recorded failure
             status, message = "error", f"{type(err).__name__}: {err}"
     row.update(runtime=rec.elapsed, status=status, message=message)
+    if sol is not None:
+        row.update(rho=sol.rho, scale=sol.scale)
     if sol is not None and rec.problem is not None and rec.result is not None:
         _describe(row, sol, rec, ref, caught)
     row["refused"] = is_refusal(row)
     if row["refused"]:
-        row["fallback"] = _default_policy(case, variant, limits, backend, config)
+        row["fallback"] = _default_policy(case, variant, limits, backend, config,
+                                          preserve_direction)
     return row
 
 
 def _default_policy(case: Case, variant: Variant, limits: JointLimits | None,
-                    backend: Backend, config: CompareConfig) -> str:
+                    backend: Backend, config: CompareConfig,
+                    preserve_direction: bool = False) -> str:
     """What qprr's default failure policy makes of a problem the backend refused: the exact
     backend whose answer passed (``qprr.Solution.solver``), or ``"refused"``."""
     try:
         sol = solve(case.J, case.xi, variant, limits=limits, q=case.q, dt=config.dt,
-                    solver=backend)
+                    solver=backend, preserve_direction=preserve_direction)
     except QprrError:
         return "refused"
     return sol.solver if sol.fallback is not None else ""
@@ -241,11 +252,16 @@ def case_rows(case: Case, config: CompareConfig) -> list[dict[str, Any]]:
         variant = make_variant(variant_name, n, config.rho)
         for mode in config.limits:
             limits = make_limits(case, mode, config)
-            ref = _reference(case, variant, limits, config.dt)
-            for solver in config.solver_names():
-                for level in config.levels:
-                    rows.append(qp_row(case, variant, variant_name, mode, limits, ref, solver,
-                                       level, backends[solver, level], config))
+            # preserve_direction: the equality-constrained variants, with a box, on m ≤ n
+            directions = [False] + [True] * (config.preserve_direction and limits is not None
+                                             and variant.equality_constrained
+                                             and case.J.shape[0] <= case.J.shape[1])
+            for pd in directions:
+                ref = _reference(case, variant, limits, config.dt, pd)
+                for solver in config.solver_names():
+                    for level in config.levels:
+                        rows.append(qp_row(case, variant, variant_name, mode, limits, ref,
+                                           solver, level, backends[solver, level], config, pd))
     return rows
 
 
