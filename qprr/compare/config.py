@@ -84,7 +84,11 @@ class CompareConfig:
             is 2ρ).
         preserve_direction: Also solve the equality-constrained variants (moore_penrose,
             weighted) with ``preserve_direction=True`` in every limit mode with a box (on
-            m ≤ n): rows whose problem name ends in ``/preserve_direction``.
+            m ≤ n): rows whose problem name ends in ``/preserve_direction``. Not on the
+            near-singular cases: there the second stage's equality rows are nearly dependent
+            (σ_min/σ_max ≈ 1e-6 on the Panda's wrist case) and daqp reports the sliver of a
+            feasible set left at α* infeasible, while quadprog solves it (qprr's default
+            failure policy answers it there).
         dt: Step (s) that turns position limits into rate bounds.
         seed: Seed of the random cases.
         path_scale: Duration scale of :func:`qprr.demo.demo_path` for the sampled trajectory.

@@ -38,10 +38,10 @@ CSV_COLUMNS: tuple[str, ...] = (
     "case", "robot", "kind", "index", "variant", "limits", "level", "m", "n", "sigma_min",
     "expected", "status", "success", "error_closed_form", "error_closed_form_rel", "deviation",
     "cross_check", "n_active", "reference_n_active", "multipliers", "message",
+    # the two-stage direction-preserving solve, the damping ρ and the scale α used
+    "preserve_direction", "rho", "scale",
     # refusals on well-posed problems, and the fallback that answered
     "condition_bound", "refused", "fallback",
-    # issue 10: the two-stage direction-preserving solve, the damping ρ and the scale α used
-    "preserve_direction", "rho", "scale",
 )
 TRAJECTORY_COLUMNS: tuple[str, ...] = (
     "solver", "variant", "level", "robot", "limits", "integrator", "dt", "status", "found",

@@ -252,9 +252,11 @@ def case_rows(case: Case, config: CompareConfig) -> list[dict[str, Any]]:
         variant = make_variant(variant_name, n, config.rho)
         for mode in config.limits:
             limits = make_limits(case, mode, config)
-            # preserve_direction: the equality-constrained variants, with a box, on m ≤ n
+            # preserve_direction: the equality-constrained variants, with a box, on m ≤ n,
+            # off the near-singular cases (see CompareConfig.preserve_direction)
             directions = [False] + [True] * (config.preserve_direction and limits is not None
                                              and variant.equality_constrained
+                                             and case.kind != "singular"
                                              and case.J.shape[0] <= case.J.shape[1])
             for pd in directions:
                 ref = _reference(case, variant, limits, config.dt, pd)

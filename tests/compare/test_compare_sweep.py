@@ -70,7 +70,8 @@ def test_infeasible_combinations_are_recorded_as_infeasible(
         quick_rows: list[dict[str, str]]) -> None:
     infeasible = [r for r in quick_rows if r["expected"] == "infeasible"]
     assert infeasible, "the quick sweep should contain Moore-Penrose with tight limits"
-    assert {r["variant"] for r in infeasible} <= {"moore_penrose", "weighted"}
+    # (adaptive_damped is Moore–Penrose where σ_min ≥ its threshold, infeasibility included)
+    assert {r["variant"] for r in infeasible} <= {"moore_penrose", "weighted", "adaptive_damped"}
     assert {r["limits"] for r in infeasible} & {"tight_velocity", "near_position"}
     for r in infeasible:
         if r["solver"] in EXACT:
