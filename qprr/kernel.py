@@ -172,8 +172,8 @@ class Kernel:
                 result.extras["scale"] = alpha
             return result
         except SolverError:
-            if qp.A is not None and box and lb is not None and ub is not None \
-                    and not _feasible(J, xi, lb, ub):
+            if qp.A is not None and qp.b is not None and box and lb is not None \
+                    and ub is not None and not _feasible(qp.A, qp.b, lb, ub):
                 raise self._infeasible(J, xi, lb, ub) from None
             raise
 
@@ -337,11 +337,12 @@ def _within(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
                                 f"{over[j]:.2e})")
 
 
-def _feasible(J: np.ndarray, xi: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> bool:
-    """Is {θ̇ : Jθ̇ = ξ, lb ≤ θ̇ ≤ ub} non-empty? (an LP feasibility problem)."""
+def _feasible(A: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> bool:
+    """Is {θ̇ : Aθ̇ = b, lb ≤ θ̇ ≤ ub} non-empty? (an LP feasibility problem on the QP's own
+    equality rows: Jθ̇ = ξ for an equality-constrained variant)."""
     bounds = [(None if not np.isfinite(a) else a, None if not np.isfinite(b) else b)
               for a, b in zip(lb, ub, strict=True)]
-    res = linprog(np.zeros(J.shape[1]), A_eq=J, b_eq=xi, bounds=bounds, method="highs")
+    res = linprog(np.zeros(A.shape[1]), A_eq=A, b_eq=b, bounds=bounds, method="highs")
     return bool(res.status == 0)
 
 

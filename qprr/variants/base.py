@@ -34,6 +34,16 @@ class QP(NamedTuple):
     A: np.ndarray | None = None
     b: np.ndarray | None = None
 
+    def with_rows(self, A: np.ndarray, b: np.ndarray) -> QP:
+        """The same objective with the equality rows Aθ̇ = b added below its own (the one place
+        where rows are added to a QP: the task hierarchy's J_jθ̇ = J_jθ̇*_j of
+        :mod:`qprr.priority`). No rows (A of shape (0, n)) give the QP itself."""
+        if not len(A):
+            return self
+        if self.A is None or self.b is None:
+            return QP(self.P, self.q, A, b)
+        return QP(self.P, self.q, np.vstack([A, self.A]), np.concatenate([b, self.b]))
+
 
 @dataclass(frozen=True, repr=False)
 class Variant:
@@ -80,6 +90,14 @@ class Variant:
         P[...] = qp.P
         q[...] = qp.q
         return QP(P, q, qp.A, qp.b)
+
+    def constraint_rows(self, J: np.ndarray) -> np.ndarray | None:
+        """The rows A of the QP's equality constraint Aθ̇ = b at J (None without one): J itself
+        for an equality-constrained variant on a fat J. The cross-check's KKT sign test
+        removes their multipliers from the gradient."""
+        if self.equality_constrained and J.shape[0] < J.shape[1]:
+            return J
+        return None
 
     def validate(self, J: np.ndarray) -> None:
         """Check that the variant applies to J (rank, weight sizes); raise a QprrError if not."""
