@@ -44,6 +44,14 @@ from qprr.paths import (
     StraightLine,
 )
 from qprr.poses import as_pose, pose
+from qprr.priority import (
+    OrientationTask,
+    PositionTask,
+    PostureTask,
+    PrioritySolution,
+    resolved_rate_priority,
+    solve_priority,
+)
 from qprr.resolved_rate import resolved_rate
 from qprr.robot import Robot, available_models
 from qprr.solve import Solution, solve
@@ -106,8 +114,12 @@ __all__ = [
     "ModelError",
     "MoorePenrose",
     "NotRigidTransformError",
+    "OrientationTask",
     "Path",
     "PiecewisePath",
+    "PositionTask",
+    "PostureTask",
+    "PrioritySolution",
     "QprrError",
     "QprrWarning",
     "Robot",
@@ -137,7 +149,9 @@ __all__ = [
     "lie",
     "pose",
     "resolved_rate",
+    "resolved_rate_priority",
     "solve",
+    "solve_priority",
     "time_scaling",
     "track",
     "view",

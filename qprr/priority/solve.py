@@ -15,24 +15,30 @@ the same backend layer, bound check, active-set cross-check and failure policy a
   (Siciliano & Slotine 1991, :func:`~qprr.priority.level.recursive_closed_form`), computed
   from scratch with its projectors.
 
-For Moore–Penrose and Weighted a level is first posed in least-norm form (its reachable task
-rows met exactly, ‖θ̇‖_W least); when the box makes that infeasible, in least-squares form
-(ρ = 0), whose θ̇ is unique only in J_kθ̇; if the last level needed it, a final least-norm pass
-min ½θ̇ᵀWθ̇ s.t. every level kept picks θ̇ (``PrioritySolution.tie_break``).
+For Moore–Penrose and Weighted a level is posed in least-norm form: min ½θ̇ᵀWθ̇ s.t. the rows
+above and its reachable task rows met exactly (strictly convex, so the kernel's certificate
+applies as it is). When the box makes that infeasible, the least-squares form (ρ = 0: only
+positive semidefinite, its θ̇ unique only in J_kθ̇) gives the optimal task value t* = J_kθ̇*,
+and the least-norm form meeting t* gives θ̇*_k; there the kernel checks the least-norm QP, and
+:func:`kkt_violation` checks the least-squares level's own KKT conditions (stationarity with
+the rows' and the active bounds' multipliers, and the multipliers' signs; sufficient for a
+convex QP) at that θ̇*_k. Each level's answer is thus the W-least-norm point of its optimal set,
+and the hierarchy's answer is unique.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.optimize import lsq_linear
 
-from qprr.backends import Backend, resolve
+from qprr.backends import Backend, backend, resolve
 from qprr.constraints import Constraint
-from qprr.cross_check import ATOL, report
-from qprr.errors import CrossCheckError, InfeasibleError, InputError
+from qprr.cross_check import ATOL, active_mask, report
+from qprr.errors import CrossCheckError, InfeasibleError, InputError, SolverError
 from qprr.kernel import Kernel, as_constraints
 from qprr.priority.level import PRIORITY_RCOND, Level, rank_cut, recursive_closed_form
 from qprr.solution import Solution
@@ -48,6 +54,16 @@ from qprr.validation import (
 from qprr.variants import DampedWeighted, MoorePenrose, Variant, Weighted
 
 Tasks = list[tuple[np.ndarray, np.ndarray]]
+
+#: DAQP's settings for the positive semidefinite least-squares stage of an undamped level:
+#: DAQP needs its proximal-point iterations (eps_prox > 0) for a singular Hessian, and they are
+#: run to eta_prox (quadprog refuses a singular Hessian: daqp takes the stage for it too).
+PSD_SETTINGS: dict[str, Any] = {"primal_tol": 1e-12, "eps_prox": 1.0, "eta_prox": 1e-13,
+                                "time_limit": 1.0}
+
+#: Relative widening of the box for a level the backend refused although it is feasible by
+#: construction (the answer is clipped back into the box; the rows move by at most this).
+WIDEN = 1e-11
 
 
 @dataclass(frozen=True)
@@ -71,8 +87,6 @@ class PrioritySolution:
         forms: Each level's form: ``"eq"`` (least norm, the reachable task rows met), ``"ls"``
             (least squares) or ``"fixed"`` (nothing left to move: the higher levels fix θ̇, or
             J_k has no direction left).
-        tie_break: The final least-norm pass (undamped variants whose last level needed the
-            least-squares form), else None.
         solve_time: Seconds in the backend over all levels.
         fallback: Why a level's answer came from a fallback backend, or None.
         lb, ub: The box (None without limits).
@@ -87,7 +101,6 @@ class PrioritySolution:
     solver: str
     levels: tuple[Solution, ...]
     forms: tuple[str, ...]
-    tie_break: Solution | None = None
     solve_time: float = 0.0
     fallback: str | None = None
     lb: np.ndarray | None = None
@@ -164,11 +177,14 @@ class Hierarchy:
         self._ls_base: Variant = DampedWeighted(
             W=variant.W if variant.has_joint_weight() else None,  # type: ignore[attr-defined]
             rho=0.0) if self.undamped else variant
-        self.box_kernel = self._kernel(variant)
+        self.box_kernel = Kernel(variant, constraints, solver, n)
+        self._psd = backend("daqp", PSD_SETTINGS) \
+            if self.undamped and solver.name in ("daqp", "quadprog") else solver
 
-    def _kernel(self, variant: Variant) -> Kernel:
-        return Kernel(variant, self.constraints, self.backend, self.n, cross_check=self.policy,
-                      tolerance=self.tolerance, fallback=self.fallback)
+    @property
+    def tol(self) -> float:
+        """The relative tolerance in force."""
+        return self.backend.tolerance if self.tolerance is None else self.tolerance
 
     def box(self, q: np.ndarray | None, dt: float | None
             ) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -179,7 +195,7 @@ class Hierarchy:
               ) -> PrioritySolution:
         """The hierarchy of checked tasks within the box lb ≤ θ̇ ≤ ub (module docstring)."""
         n = self.n
-        A, b = np.zeros((0, n)), np.zeros(0)
+        A = np.zeros((0, n))  # orthonormal rows the levels above fix
         N = np.eye(n)  # orthonormal basis of null(A)
         x = np.zeros(n) if lb is None or ub is None else np.clip(0.0, lb, ub)
         levels: list[Solution] = []
@@ -189,78 +205,160 @@ class Hierarchy:
             U, s, Vt = np.linalg.svd(M) if M.size else (None, np.zeros(0), np.eye(0))
             r = rank_cut(s, J, self.rcond)
             if r == 0:  # nothing left to move: J_kθ̇ is what the levels above made it
-                sol, form = self._fixed(J, xi, A, b, x, lb, ub), "fixed"
+                sol, form = self._check(None, J, xi, xi, x, lb, ub, 0.0, None, "-"), "fixed"
             else:
                 assert U is not None
-                sol, form = self._level(J, xi, A, b, U[:, :r].T, lb, ub)
+                sol, form = self._level(J, xi, A, A @ x, U[:, :r].T, lb, ub)
             levels.append(sol)
             forms.append(form)
             x = sol.qdot if lb is None or ub is None else np.clip(sol.qdot, lb, ub)
             rows = (N @ Vt[:r].T).T  # the directions of J_k this level fixes, ⊥ A
             A = np.vstack([A, rows])
-            b = A @ x
             N = N @ Vt[r:].T
-        tie = None
-        if self.undamped and forms[-1] == "ls" and N.shape[1]:
-            tie = self._kernel(self.variant).solve_checked(A, b, lb, ub)
-            x = tie.qdot
-        return self._result(tasks, x, levels, forms, tie, lb, ub)
+        return self._result(tasks, x, levels, forms, lb, ub)
 
     def _level(self, J: np.ndarray, xi: np.ndarray, A: np.ndarray, b: np.ndarray,
                Ur: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None
                ) -> tuple[Solution, str]:
-        """Level k through the kernel: the least-norm form first for an undamped variant, the
-        least-squares form when the box makes that infeasible (or for a damped variant)."""
-        if self.undamped:
-            try:
-                return self._kernel(Level(self.variant, A, b, Ur, self.rcond)).solve_checked(
-                    J, xi, lb, ub), "eq"
-            except InfeasibleError:
-                pass
-        return self._kernel(Level(self._ls_base, A, b, None, self.rcond)).solve_checked(
-            J, xi, lb, ub), "ls"
+        """Level k through the kernel (module docstring: the forms and what is checked)."""
+        if not self.undamped:
+            return self._run(Level(self.variant, A, b, None, self.rcond), J, xi, lb, ub), "ls"
+        eq = Level(self.variant, A, b, Ur, self.rcond)
+        try:
+            return self._run(eq, J, xi, lb, ub), "eq"
+        except InfeasibleError:
+            pass
+        ls = Level(self._ls_base, A, b, None, self.rcond)
+        t = J @ self._backend(ls, J, xi, lb, ub, self._psd).qdot  # t* = J_kθ̇*, unique
+        return self._run(eq, J, t, lb, ub, ls, xi), "ls"
 
-    def _fixed(self, J: np.ndarray, xi: np.ndarray, A: np.ndarray, b: np.ndarray,
-               x: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None) -> Solution:
-        """A level that cannot move θ̇: the answer above, checked as this level's (no solve)."""
-        kernel = self._kernel(Level(self._ls_base, A, b, None, self.rcond))
-        return kernel.check(J[None], xi[None], x[None], None if lb is None else lb[None],
-                            None if ub is None else ub[None], np.zeros(1))[0][0]
+    def _backend(self, level: Level, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
+                 ub: np.ndarray | None, solver: Backend | None = None) -> Solution:
+        """The level's QP through the kernel: its backend call, bound check and failure policy
+        (the kernel's cross-check off: :func:`level_check` is the levels' certificate)."""
+        kernel = Kernel(level, self.constraints, self.backend if solver is None else solver,
+                        self.n, cross_check="off", fallback=self.fallback)
+        try:
+            return kernel.solve_checked(J, xi, lb, ub)
+        except SolverError:
+            if lb is None or ub is None or not len(level.A):
+                raise
+        # The rows above and the bounds they left active are often dependent (a face of the
+        # box, a single point): an active-set solver may then call the feasible problem
+        # infeasible on round-off. Once more with the box widened by WIDEN, then clipped.
+        pad = WIDEN * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
+        sol = kernel.solve_checked(J, xi, lb - pad, ub + pad)
+        return replace(sol, qdot=np.clip(sol.qdot, lb, ub), lb=lb, ub=ub)
+
+    def _run(self, level: Level, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
+             ub: np.ndarray | None, ls: Level | None = None,
+             xi_task: np.ndarray | None = None) -> Solution:
+        """Solve one level's QP at ξ and check it; with ``ls`` (the least-squares form of the
+        level, at the task's own ``xi_task``) that form's KKT conditions are checked too."""
+        raw = self._backend(level, J, xi, lb, ub)
+        return self._check(level, J, xi, xi if xi_task is None else xi_task, raw.qdot, lb, ub,
+                           raw.solve_time, raw.fallback, raw.solver, ls)
+
+    def _check(self, level: Level | None, J: np.ndarray, xi: np.ndarray, xi_task: np.ndarray,
+               x: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None, seconds: float,
+               fallback: str | None, solver: str, ls: Level | None = None) -> Solution:
+        """The level's :class:`~qprr.solution.Solution`, checked (policy permitting)."""
+        residual = float(np.linalg.norm(J @ x - xi_task))
+        active = active_mask(x, lb, ub, self.tol)
+        if self.policy == "off" or level is None:
+            nan = float("nan") if self.policy == "off" else 0.0
+            return Solution(x, None if self.policy == "off" else x, nan, nan, active, residual,
+                            solver, seconds, lb, ub, fallback)
+        ref, dev, tol, problem = level_check(level, J, xi, x, lb, ub, self.tol)
+        if ls is not None and not problem:
+            _, dev_ls, tol_ls, problem = level_check(ls, J, xi_task, x, lb, ub, self.tol,
+                                                     kkt=True)
+            if dev_ls - tol_ls > dev - tol:
+                dev, tol = dev_ls, tol_ls
+        if problem or dev > tol:
+            report(CrossCheckError(dev, tol, solver, problem or "a level of the hierarchy"),
+                   self.policy)
+        return Solution(x, ref, dev, tol, active, residual, solver, seconds, lb, ub, fallback)
 
     def _result(self, tasks: Tasks, x: np.ndarray, levels: list[Solution], forms: list[str],
-                tie: Solution | None, lb: np.ndarray | None, ub: np.ndarray | None
-                ) -> PrioritySolution:
-        checked = levels + ([] if tie is None else [tie])
-        last = checked[-1]
+                lb: np.ndarray | None, ub: np.ndarray | None) -> PrioritySolution:
+        last = levels[-1]
         residuals = np.array([float(np.linalg.norm(J @ x - xi)) for J, xi in tasks])
-        fallback = next((s.fallback for s in checked if s.fallback is not None), None)
-        closed, deviation, tolerance = last.closed_form, 0.0, 0.0
+        fallback = next((s.fallback for s in levels if s.fallback is not None), None)
+        closed, deviation, tolerance = last.closed_form, float("nan"), float("nan")
+        solver = next((s.solver for s in reversed(levels) if s.solver != "-"),
+                      self.backend.name)
         if self.policy != "off":
-            worst = max(checked, key=lambda s: s.deviation - s.tolerance)
+            worst = max(levels, key=lambda s: s.deviation - s.tolerance)
             deviation, tolerance = worst.deviation, worst.tolerance
-            if not any(s.n_active for s in checked):  # the whole recursion, from scratch
+            if not any(s.n_active for s in levels):  # the whole recursion, from scratch
                 closed = recursive_closed_form(tasks, self.variant, self.rcond)
                 dev = float(np.abs(x - closed).max())
                 tol = self._tolerance(tasks, closed)
                 if dev - tol > deviation - tolerance:
                     deviation, tolerance = dev, tol
                 if dev > tol:
-                    report(CrossCheckError(dev, tol, last.solver, "the hierarchy's answer "
+                    report(CrossCheckError(dev, tol, solver, "the hierarchy's answer "
                                            "differs from the recursive closed form"),
                            self.policy)
-        else:
-            deviation = tolerance = float("nan")
         return PrioritySolution(x, residuals, closed, deviation, tolerance, last.active,
-                                last.solver, tuple(levels), tuple(forms), tie,
-                                sum(s.solve_time for s in checked), fallback, lb, ub)
+                                solver, tuple(levels), tuple(forms),
+                                sum(s.solve_time for s in levels), fallback, lb, ub)
 
     def _tolerance(self, tasks: Tasks, closed: np.ndarray) -> float:
-        """tol·‖θ̇_closed‖∞ + ATOL·(rate scale), the levels' tolerance rule, at L times the
-        relative tolerance (each level adds its round-off)."""
-        tol = self.backend.tolerance if self.tolerance is None else self.tolerance
+        """L·tol·‖θ̇_closed‖∞ + ATOL·(rate scale): each of the L levels adds its round-off."""
         scale = max(float(np.abs(xi).max(initial=0.0)) / max(float(np.abs(J).max()), 1e-300)
                     for J, xi in tasks)
-        return len(tasks) * tol * float(np.abs(closed).max(initial=0.0)) + ATOL * scale
+        return len(tasks) * self.tol * float(np.abs(closed).max(initial=0.0)) + ATOL * scale
+
+
+def level_check(level: Level, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
+                lb: np.ndarray | None, ub: np.ndarray | None, tol: float, kkt: bool = False
+                ) -> tuple[np.ndarray | None, float, float, str]:
+    """The certificate of one level's answer x: ``(reference, deviation, tolerance, problem)``.
+
+    * No bound active (and ``kkt`` False): x against the level's closed form
+      (:meth:`Level.closed_form`, the null-space step of the recursion), max |x − ref|
+      (max |J(x − ref)| for a least-squares level with ρ = 0, unique only there), within
+      tol·‖ref‖∞ + ATOL·‖ξ‖∞/‖J‖max.
+    * Otherwise its KKT conditions, which suffice for a convex QP and need no unique
+      multipliers (the hierarchy's rows and the active bounds are often degenerate together):
+      ∇f(x) = Px + q = Aᵀλ + μ with λ free, μ_i ≥ 0 at a lower bound, ≤ 0 at an upper one and
+      0 elsewhere, found by bounded least squares (scipy ``lsq_linear``, BVLS); the deviation is
+      the stationarity residual max |∇f − Aᵀλ − μ|, within 10·tol·max(|∇f(x)|∞, |q|∞), and
+      the equality rows must hold to tol·max(1, |b|∞). The reference is then None.
+    """
+    qp = level.qp(J, xi)
+    active = active_mask(x, lb, ub, tol)
+    if not active.any() and not kkt:
+        ref = level.closed_form(J, xi)
+        if level.strictly_convex(J):
+            dev, scale = float(np.abs(x - ref).max()), float(np.abs(ref).max(initial=0.0))
+        else:
+            dev, scale = float(np.abs(J @ (x - ref)).max()), float(np.abs(J @ ref).max())
+        rate = float(np.abs(xi).max(initial=0.0)) / max(float(np.abs(J).max()), 1e-300)
+        return ref, dev, tol * scale + ATOL * rate, ""
+    g = qp.P @ x + qp.q
+    lo_side = np.zeros(x.size, dtype=bool) if lb is None or ub is None else (x - lb <= ub - x)
+    idx = np.flatnonzero(active)
+    cols = ([] if qp.A is None else [qp.A.T]) + [np.eye(x.size)[:, idx]]
+    K = np.hstack(cols)
+    n_eq = 0 if qp.A is None else len(qp.A)
+    lo = np.concatenate([np.full(n_eq, -np.inf), np.where(lo_side[idx], 0.0, -np.inf)])
+    hi = np.concatenate([np.full(n_eq, np.inf), np.where(lo_side[idx], np.inf, 0.0)])
+    if K.shape[1]:
+        mult = lsq_linear(K, g, bounds=(lo, hi), method="bvls", tol=1e-14).x
+        dev = float(np.abs(g - K @ mult).max())
+    else:
+        dev = float(np.abs(g).max())
+    tolerance = 10.0 * tol * max(float(np.abs(g).max()), float(np.abs(qp.q).max(initial=0.0)),
+                                 1e-300)
+    problem = ""
+    if qp.A is not None and qp.b is not None:
+        gap = float(np.abs(qp.A @ x - qp.b).max())
+        if gap > tol * max(1.0, float(np.abs(qp.b).max())):
+            problem = f"the hierarchy's rows are not kept ({gap:.1e})"
+    return None, dev, tolerance, problem
 
 
 def solve_priority(
@@ -334,4 +432,4 @@ def solve_priority(
 
 
 __all__ = ["Hierarchy", "PrioritySolution", "check_priority_variant", "check_tasks",
-           "solve_priority"]
+           "level_check", "solve_priority"]
