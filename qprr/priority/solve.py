@@ -3,44 +3,50 @@ r"""Strict task priority: :func:`solve_priority` and the :class:`Hierarchy` it r
 Tasks (J_k, ξ_k), highest priority first, are solved as the standard hierarchy of QPs: level k
 minimises ‖J_kθ̇ − ξ_k‖² (plus the variant's damping) subject to the box and to every higher
 level keeping its own optimum, J_jθ̇ = J_jθ̇*_j for j < k. Each level is one
-:class:`~qprr.priority.level.Level` QP through the step kernel (:class:`qprr.kernel.Kernel`):
-the same backend layer, bound check, active-set cross-check and failure policy as
-:func:`qprr.solve`. What is checked:
+:class:`~qprr.priority.level.Level` QP (its rows added through
+:meth:`qprr.variants.QP.with_rows`) through the step kernel's backend layer
+(:meth:`qprr.kernel.Kernel.solve_checked`: the backend call, the explicit bound check, the
+infeasibility test and the failure policy of :func:`qprr.solve`).
 
-* every level against the closed form of its own QP, given the optimum of the levels above it:
-  the null-space step of the recursion when no bound is active, else the kernel's KKT
-  certificate (the active joints fixed at their bounds, the others' stationarity with the
-  multipliers of the hierarchy's rows, and the multipliers' signs);
+Forms. Damped variants: the least-squares form (strictly convex). Moore–Penrose and Weighted:
+the least-norm form min ½θ̇ᵀWθ̇ s.t. the rows above and the level's reachable task rows met
+exactly; when the box makes that infeasible, the least-squares form with ρ = 0 (positive
+semidefinite, solved on DAQP's proximal-point iterations, :data:`PSD_SETTINGS`) gives the
+optimal task value t* = J_kθ̇* (unique), and the least-norm form meeting t* gives θ̇*_k. Each
+level's answer is thus the W-least-norm point of its optimal set, and the hierarchy's answer is
+unique.
+
+What is checked (:func:`level_check`, with the kernel's cross-check policy and tolerances):
+
+* every level, given the levels above: with no bound active, against the closed form of its
+  QP (:meth:`Level.closed_form <qprr.priority.level.Level.closed_form>`, the null-space step
+  of the recursion); with bounds active, its KKT conditions — stationarity with free
+  multipliers for the rows and sign-constrained ones for the active bounds, found by bounded
+  least squares, so that they need not be unique (the rows above and the bounds they left
+  active are often degenerate together, where the kernel's active-set certificate cannot
+  decide); an undamped level the box blocked, also the least-squares level's own KKT
+  conditions at the answer;
 * the whole answer, when no bound is active at any level, against the recursive closed form
   (Siciliano & Slotine 1991, :func:`~qprr.priority.level.recursive_closed_form`), computed
   from scratch with its projectors.
-
-For Moore–Penrose and Weighted a level is posed in least-norm form: min ½θ̇ᵀWθ̇ s.t. the rows
-above and its reachable task rows met exactly (strictly convex, so the kernel's certificate
-applies as it is). When the box makes that infeasible, the least-squares form (ρ = 0: only
-positive semidefinite, its θ̇ unique only in J_kθ̇) gives the optimal task value t* = J_kθ̇*,
-and the least-norm form meeting t* gives θ̇*_k; there the kernel checks the least-norm QP, and
-:func:`kkt_violation` checks the least-squares level's own KKT conditions (stationarity with
-the rows' and the active bounds' multipliers, and the multipliers' signs; sufficient for a
-convex QP) at that θ̇*_k. Each level's answer is thus the W-least-norm point of its optimal set,
-and the hierarchy's answer is unique.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import lsq_linear
 
 from qprr.backends import Backend, backend, resolve
 from qprr.constraints import Constraint
 from qprr.cross_check import ATOL, active_mask, report
 from qprr.errors import CrossCheckError, InfeasibleError, InputError, SolverError
 from qprr.kernel import Kernel, as_constraints
+from qprr.priority.check import level_check
 from qprr.priority.level import PRIORITY_RCOND, Level, rank_cut, recursive_closed_form
+from qprr.priority.solution import PrioritySolution
 from qprr.solution import Solution
 from qprr.solve import check_jacobian, check_tolerance, check_variant
 from qprr.validation import (
@@ -64,58 +70,6 @@ PSD_SETTINGS: dict[str, Any] = {"primal_tol": 1e-12, "eps_prox": 1.0, "eta_prox"
 #: Relative widening of the box for a level the backend refused although it is feasible by
 #: construction (the answer is clipped back into the box; the rows move by at most this).
 WIDEN = 1e-11
-
-
-@dataclass(frozen=True)
-class PrioritySolution:
-    """A checked solution of a task hierarchy.
-
-    Attributes:
-        qdot: Joint rates (n,).
-        residuals: ‖J_kθ̇ − ξ_k‖ per level, highest priority first (L,).
-        closed_form: With no bound active at any level, the recursive closed form (Siciliano &
-            Slotine) it was compared with; otherwise the last QP's certified reference (its
-            closed form with the active joints fixed at their bounds). None with the
-            cross-check off.
-        deviation: The largest deviation of the levels from their references (and, with no
-            bound active, of θ̇ from the recursive closed form); nan with the cross-check off.
-        tolerance: The absolute tolerance that deviation was checked against.
-        active: Joints at a bound in the answer (n,).
-        solver: Name of the backend.
-        levels: Each level's checked :class:`~qprr.solution.Solution` (its ``qdot`` is the
-            level's θ̇*_k, its ``residual`` ‖J_kθ̇*_k − ξ_k‖).
-        forms: Each level's form: ``"eq"`` (least norm, the reachable task rows met), ``"ls"``
-            (least squares) or ``"fixed"`` (nothing left to move: the higher levels fix θ̇, or
-            J_k has no direction left).
-        solve_time: Seconds in the backend over all levels.
-        fallback: Why a level's answer came from a fallback backend, or None.
-        lb, ub: The box (None without limits).
-    """
-
-    qdot: np.ndarray
-    residuals: np.ndarray
-    closed_form: np.ndarray | None
-    deviation: float
-    tolerance: float
-    active: np.ndarray
-    solver: str
-    levels: tuple[Solution, ...]
-    forms: tuple[str, ...]
-    solve_time: float = 0.0
-    fallback: str | None = None
-    lb: np.ndarray | None = None
-    ub: np.ndarray | None = None
-
-    def __repr__(self) -> str:
-        res = ", ".join(f"{r:.2e}" for r in self.residuals)
-        return (f"PrioritySolution(levels={len(self.levels)}, n={self.qdot.size}, "
-                f"solver={self.solver!r}, residuals=[{res}], deviation={self.deviation:.1e}, "
-                f"n_active={self.n_active})")
-
-    @property
-    def n_active(self) -> int:
-        """Number of joints at a bound."""
-        return int(np.count_nonzero(self.active))
 
 
 def check_priority_variant(variant: Any) -> Variant:
@@ -312,55 +266,6 @@ class Hierarchy:
         return len(tasks) * self.tol * float(np.abs(closed).max(initial=0.0)) + ATOL * scale
 
 
-def level_check(level: Level, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
-                lb: np.ndarray | None, ub: np.ndarray | None, tol: float, kkt: bool = False
-                ) -> tuple[np.ndarray | None, float, float, str]:
-    """The certificate of one level's answer x: ``(reference, deviation, tolerance, problem)``.
-
-    * No bound active (and ``kkt`` False): x against the level's closed form
-      (:meth:`Level.closed_form`, the null-space step of the recursion), max |x − ref|
-      (max |J(x − ref)| for a least-squares level with ρ = 0, unique only there), within
-      tol·‖ref‖∞ + ATOL·‖ξ‖∞/‖J‖max.
-    * Otherwise its KKT conditions, which suffice for a convex QP and need no unique
-      multipliers (the hierarchy's rows and the active bounds are often degenerate together):
-      ∇f(x) = Px + q = Aᵀλ + μ with λ free, μ_i ≥ 0 at a lower bound, ≤ 0 at an upper one and
-      0 elsewhere, found by bounded least squares (scipy ``lsq_linear``, BVLS); the deviation is
-      the stationarity residual max |∇f − Aᵀλ − μ|, within 10·tol·max(|∇f(x)|∞, |q|∞), and
-      the equality rows must hold to tol·max(1, |b|∞). The reference is then None.
-    """
-    qp = level.qp(J, xi)
-    active = active_mask(x, lb, ub, tol)
-    if not active.any() and not kkt:
-        ref = level.closed_form(J, xi)
-        if level.strictly_convex(J):
-            dev, scale = float(np.abs(x - ref).max()), float(np.abs(ref).max(initial=0.0))
-        else:
-            dev, scale = float(np.abs(J @ (x - ref)).max()), float(np.abs(J @ ref).max())
-        rate = float(np.abs(xi).max(initial=0.0)) / max(float(np.abs(J).max()), 1e-300)
-        return ref, dev, tol * scale + ATOL * rate, ""
-    g = qp.P @ x + qp.q
-    lo_side = np.zeros(x.size, dtype=bool) if lb is None or ub is None else (x - lb <= ub - x)
-    idx = np.flatnonzero(active)
-    cols = ([] if qp.A is None else [qp.A.T]) + [np.eye(x.size)[:, idx]]
-    K = np.hstack(cols)
-    n_eq = 0 if qp.A is None else len(qp.A)
-    lo = np.concatenate([np.full(n_eq, -np.inf), np.where(lo_side[idx], 0.0, -np.inf)])
-    hi = np.concatenate([np.full(n_eq, np.inf), np.where(lo_side[idx], np.inf, 0.0)])
-    if K.shape[1]:
-        mult = lsq_linear(K, g, bounds=(lo, hi), method="bvls", tol=1e-14).x
-        dev = float(np.abs(g - K @ mult).max())
-    else:
-        dev = float(np.abs(g).max())
-    tolerance = 10.0 * tol * max(float(np.abs(g).max()), float(np.abs(qp.q).max(initial=0.0)),
-                                 1e-300)
-    problem = ""
-    if qp.A is not None and qp.b is not None:
-        gap = float(np.abs(qp.A @ x - qp.b).max())
-        if gap > tol * max(1.0, float(np.abs(qp.b).max())):
-            problem = f"the hierarchy's rows are not kept ({gap:.1e})"
-    return None, dev, tolerance, problem
-
-
 def solve_priority(
     tasks: Any,
     variant: Variant | None = None,
@@ -432,4 +337,4 @@ def solve_priority(
 
 
 __all__ = ["Hierarchy", "PrioritySolution", "check_priority_variant", "check_tasks",
-           "level_check", "solve_priority"]
+           "solve_priority"]

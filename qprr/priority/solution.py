@@ -1,0 +1,64 @@
+"""What :func:`qprr.solve_priority` returns: :class:`PrioritySolution`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from qprr.solution import Solution
+
+
+@dataclass(frozen=True)
+class PrioritySolution:
+    """A checked solution of a task hierarchy.
+
+    Attributes:
+        qdot: Joint rates (n,).
+        residuals: ‖J_kθ̇ − ξ_k‖ per level, highest priority first (L,).
+        closed_form: With no bound active at any level, the recursive closed form (Siciliano &
+            Slotine) it was compared with; otherwise the last QP's certified reference (its
+            closed form with the active joints fixed at their bounds). None with the
+            cross-check off.
+        deviation: The largest deviation of the levels from their references (and, with no
+            bound active, of θ̇ from the recursive closed form); nan with the cross-check off.
+        tolerance: The absolute tolerance that deviation was checked against.
+        active: Joints at a bound in the answer (n,).
+        solver: Name of the backend.
+        levels: Each level's checked :class:`~qprr.solution.Solution` (its ``qdot`` is the
+            level's θ̇*_k, its ``residual`` ‖J_kθ̇*_k − ξ_k‖).
+        forms: Each level's form: ``"eq"`` (least norm, the reachable task rows met), ``"ls"``
+            (least squares) or ``"fixed"`` (nothing left to move: the higher levels fix θ̇, or
+            J_k has no direction left).
+        solve_time: Seconds in the backend over all levels.
+        fallback: Why a level's answer came from a fallback backend, or None.
+        lb, ub: The box (None without limits).
+    """
+
+    qdot: np.ndarray
+    residuals: np.ndarray
+    closed_form: np.ndarray | None
+    deviation: float
+    tolerance: float
+    active: np.ndarray
+    solver: str
+    levels: tuple[Solution, ...]
+    forms: tuple[str, ...]
+    solve_time: float = 0.0
+    fallback: str | None = None
+    lb: np.ndarray | None = None
+    ub: np.ndarray | None = None
+
+    def __repr__(self) -> str:
+        res = ", ".join(f"{r:.2e}" for r in self.residuals)
+        return (f"PrioritySolution(levels={len(self.levels)}, n={self.qdot.size}, "
+                f"solver={self.solver!r}, residuals=[{res}], deviation={self.deviation:.1e}, "
+                f"n_active={self.n_active})")
+
+    @property
+    def n_active(self) -> int:
+        """Number of joints at a bound."""
+        return int(np.count_nonzero(self.active))
+
+
+__all__ = ["PrioritySolution"]
