@@ -59,6 +59,7 @@ nav:
       - Drift, singularities and convergence: guide/drift_and_singularities.md
       - Adaptive damping: guide/adaptive_damping.md
       - Direction-preserving limits: guide/preserve_direction.md
+      - Strict task priority: guide/priority.md
       - Benchmarks and solver comparison: guide/benchmarks.md
       - Extending qprr: guide/extending.md
   - QP backends: solvers.md
@@ -86,6 +87,7 @@ nav:
       - qprr.waypoints: api/waypoints.md
       - qprr.reference: api/reference.md
       - qprr.resolved_rate: api/resolved_rate.md
+      - qprr.priority: api/priority.md
       - qprr.ik: api/ik.md
       - qprr.initial: api/initial.md
       - qprr.trajectory: api/trajectory.md

@@ -20,8 +20,10 @@ class PrioritySolution:
             Slotine) it was compared with; otherwise the last QP's certified reference (its
             closed form with the active joints fixed at their bounds). None with the
             cross-check off.
-        deviation: The largest deviation of the levels from their references (and, with no
-            bound active, of θ̇ from the recursive closed form); nan with the cross-check off.
+        deviation: With no bound active at any level, max |θ̇ − closed form| (the recursion);
+            otherwise that of the level with the least margin to its tolerance (its closed
+            form's deviation, or its KKT stationarity residual: see
+            :func:`~qprr.priority.check.level_check`); nan with the cross-check off.
         tolerance: The absolute tolerance that deviation was checked against.
         active: Joints at a bound in the answer (n,).
         solver: Name of the backend.

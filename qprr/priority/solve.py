@@ -249,8 +249,7 @@ class Hierarchy:
                 closed = recursive_closed_form(tasks, self.variant, self.rcond)
                 dev = float(np.abs(x - closed).max())
                 tol = self._tolerance(tasks, closed)
-                if dev - tol > deviation - tolerance:
-                    deviation, tolerance = dev, tol
+                deviation, tolerance = dev, tol
                 if dev > tol:
                     report(CrossCheckError(dev, tol, solver, "the hierarchy's answer "
                                            "differs from the recursive closed form"),
