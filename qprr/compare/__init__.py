@@ -68,6 +68,7 @@ from qprr.compare.metrics import qp_metrics, refusals, shifted_geometric_mean, s
 from qprr.compare.plot import plot_runtime_vs_error
 from qprr.compare.report import (
     CSV_COLUMNS,
+    PRIORITY_COLUMNS,
     TRAJECTORY_COLUMNS,
     check_output_dir,
     format_report,
@@ -84,6 +85,7 @@ __all__ = [
     "LEVEL_TOLERANCE",
     "LIMIT_FACTORIES",
     "LIMIT_MODES",
+    "PRIORITY_COLUMNS",
     "RUNTIME_KEYS",
     "SGM_SHIFT",
     "SINGULAR_CONFIGURATIONS",

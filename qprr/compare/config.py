@@ -103,6 +103,8 @@ class CompareConfig:
             makes them active in a few steps of the demo path at ``trajectory_scale`` 0.25,
             where every variant stays feasible).
         trajectory_levels: Levels of those trajectories (None: ``levels``).
+        priority: Include the strict task priority rows (:mod:`qprr.compare.priority`, record
+            ``"priority"``; cases ``panda/priority/...`` for the ``only`` filter).
         only: Keep only the cases whose name (``robot/kind/label``) starts with one of these.
         overrides: Extra settings per solver, merged over every level's (e.g.
             ``{"osqp": {"max_iter": 1}}``).
@@ -133,6 +135,7 @@ class CompareConfig:
     trajectory_gain: float = 0.0
     trajectory_velocity_scale: float = 0.8
     trajectory_levels: tuple[str, ...] | None = None
+    priority: bool = True
     only: tuple[str, ...] | None = None
     tight_fraction: float = 0.5
     n_tight: int = 3

@@ -43,6 +43,12 @@ CSV_COLUMNS: tuple[str, ...] = (
     # refusals on well-posed problems, and the fallback that answered
     "condition_bound", "refused", "fallback",
 )
+#: Columns of ``priority.csv`` (one row per task hierarchy: :mod:`qprr.compare.priority`).
+PRIORITY_COLUMNS: tuple[str, ...] = (
+    "problem", "solver", "level", "variant", "limits", "levels", "status", "found", "runtime",
+    "residuals", "forms", "deviation", "n_active", "error_reference", "error_closed_form",
+    "cross_check", "message")
+
 TRAJECTORY_COLUMNS: tuple[str, ...] = (
     "solver", "variant", "level", "robot", "limits", "integrator", "dt", "status", "found",
     "steps",
@@ -122,20 +128,27 @@ def check_output_dir(out_dir: str | os.PathLike[str]) -> Path:
 def write_report(rows: Sequence[dict[str, Any]], out_dir: str | os.PathLike[str],
                  config: CompareConfig | None = None) -> dict[str, Path]:
     """Write ``results.csv`` (one row per QP call, qpbenchmark's column names first),
-    ``trajectories.csv``, ``report.md`` and ``runtime_vs_error.png`` into ``out_dir``.
+    ``trajectories.csv``, ``report.md`` and ``runtime_vs_error.png`` (and ``priority.csv``
+    when the sweep has priority rows) into ``out_dir``.
 
     Returns:
-        The paths written, by kind (``results``, ``trajectories``, ``report``, ``plot``).
+        The paths written, by kind (``results``, ``trajectories``, ``report``, ``plot``,
+        ``priority``).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     qp_rows = [r for r in rows if r.get("record", "qp") == "qp"]
     traj_rows = [r for r in rows if r.get("record") == "trajectory"]
+    prio_rows = [r for r in rows if r.get("record") == "priority"]
     paths = {"results": out / "results.csv", "trajectories": out / "trajectories.csv",
              "report": out / "report.md", "plot": out / "runtime_vs_error.png"}
     _write_csv(paths["results"], CSV_COLUMNS, qp_rows)
     _write_csv(paths["trajectories"], TRAJECTORY_COLUMNS, traj_rows)
-    paths["report"].write_text(format_report(qp_rows, traj_rows, config), encoding="utf-8")
+    if prio_rows:
+        paths["priority"] = out / "priority.csv"
+        _write_csv(paths["priority"], PRIORITY_COLUMNS, prio_rows)
+    paths["report"].write_text(format_report(qp_rows, traj_rows, config, prio_rows),
+                               encoding="utf-8")
     plot_runtime_vs_error(qp_rows, paths["plot"])
     return paths
 
@@ -149,7 +162,8 @@ def _write_csv(path: Path, columns: Sequence[str], rows: Sequence[dict[str, Any]
 
 
 def format_report(qp_rows: Sequence[dict[str, Any]], traj_rows: Sequence[dict[str, Any]],
-                  config: CompareConfig | None = None) -> str:
+                  config: CompareConfig | None = None,
+                  priority_rows: Sequence[dict[str, Any]] = ()) -> str:
     """The markdown report of a sweep."""
     levels = [lv for lv in LEVELS if any(r["level"] == lv for r in qp_rows)]
     solvers = list(dict.fromkeys(r["solver"] for r in qp_rows))
@@ -243,6 +257,13 @@ def format_report(qp_rows: Sequence[dict[str, Any]], traj_rows: Sequence[dict[st
                   "against the same plan with daqp; `max active` the most joints at a bound in "
                   "one step.",
                   "", _trajectory_table(traj_rows), ""]
+    if priority_rows:
+        parts += ["## Strict task priority", "",
+                  "`qprr.solve_priority` on the Panda: position > orientation > posture, "
+                  "without limits and with every joint limited to 0.15 rad/s. `err ref` is "
+                  "max |θ̇ − θ̇_daqp| against the same hierarchy on daqp, `err closed` against "
+                  "the recursive closed form (no limits); forms: `eq` least norm, `ls` least "
+                  "squares.", "", _priority_table(priority_rows), ""]
     parts += ["## Files", "",
               "- `results.csv`: one row per QP call (qpbenchmark columns `problem, solver, "
               "settings, runtime, found, primal_residual, dual_residual, duality_gap`, then "
@@ -319,6 +340,15 @@ def _failure_table(qp_rows: Sequence[dict[str, Any]]) -> str:
         return "None."
     return md_table(["solver", "level", "status", "message", "calls"],
                      [[*k, v] for k, v in sorted(cnt.items(), key=lambda kv: -kv[1])][:40])
+
+
+def _priority_table(rows: Sequence[dict[str, Any]]) -> str:
+    body = [[r["solver"], r["variant"], r["limits"], r["level"], r["status"],
+             fmt(r["runtime"], "us"), r["residuals"] or "—", r["forms"] or "—",
+             fmt(r["error_reference"], "e"), fmt(r["error_closed_form"], "e"), r["cross_check"]]
+            for r in rows]
+    return md_table(["solver", "variant", "limits", "level", "status", "µs", "residuals",
+                     "forms", "err ref", "err closed", "check"], body)
 
 
 def _trajectory_table(traj_rows: Sequence[dict[str, Any]]) -> str:

@@ -9,13 +9,16 @@ from typing import Any
 from qprr.compare.cases import build_cases
 from qprr.compare.config import CompareConfig
 from qprr.compare.deps import optional_import
+from qprr.compare.priority import priority_rows
+from qprr.compare.priority import wanted as priority_wanted
 from qprr.compare.rows import case_rows, trajectory_rows
 from qprr.errors import InputError
 
 
 def run_comparison(config: CompareConfig | None = None) -> list[dict[str, Any]]:
-    """Run the sweep; return one dict per QP call (``record == "qp"``) and per planned
-    trajectory (``record == "trajectory"``), in a fixed order whatever ``jobs``/``scheduler``.
+    """Run the sweep; return one dict per QP call (``record == "qp"``), per planned
+    trajectory (``record == "trajectory"``) and per task hierarchy (``record == "priority"``),
+    in a fixed order whatever ``jobs``/``scheduler``.
 
     Raises:
         InputError: Before any work: unknown variant/limit/level/robot names; ``jobs`` ≠ 1
@@ -35,6 +38,8 @@ def run_comparison(config: CompareConfig | None = None) -> list[dict[str, Any]]:
         if config.trajectory:
             tasks += [("trajectory", (s, v)) for s in config.solver_names()
                       for v in config.variants]
+        if priority_wanted(config):
+            tasks += [("priority", s) for s in config.solver_names()]
         bar = (None if bar_module is None else
                bar_module.tqdm(total=len(tasks), desc="qprr compare", unit="task"))
         rows: list[dict[str, Any]] = []
@@ -56,6 +61,8 @@ def _run_task(task: tuple[str, Any], config: CompareConfig) -> list[dict[str, An
     kind, payload = task
     if kind == "case":
         return case_rows(payload, config)
+    if kind == "priority":
+        return priority_rows(payload, config)
     return trajectory_rows(payload, config)
 
 
