@@ -318,3 +318,40 @@ def test_repr_is_short():
     sol = qprr.solve_priority([(np.eye(3), np.ones(3))])
     text = repr(sol)
     assert text.startswith("PrioritySolution(levels=1, n=3") and len(text) < 160
+
+
+def test_compare_includes_the_priority_problem():
+    from qprr.compare import CompareConfig
+    from qprr.compare.priority import priority_rows, wanted
+
+    config = CompareConfig(solvers=("daqp",), levels=("default",), trajectory=False,
+                           only=("panda/priority/",))
+    assert wanted(config) and not wanted(CompareConfig(only=("panda/random/0",)))
+    rows = priority_rows("daqp", config)
+    assert {(r["variant"], r["limits"]) for r in rows} == {
+        ("moore_penrose", "none"), ("moore_penrose", "tight_velocity"), ("damped", "none"),
+        ("damped", "tight_velocity")}
+    for r in rows:
+        assert r["record"] == "priority" and r["status"] == "solved" and r["cross_check"] == "pass"
+        assert r["error_reference"] <= 1e-8
+        if r["limits"] == "none":
+            assert r["error_closed_form"] <= 1e-9
+
+
+def test_a_kept_hierarchy_gives_the_answers_of_fresh_solves():
+    # one Hierarchy along many calls remembers which levels the box blocked: same answers
+    from qprr.backends import resolve
+    from qprr.priority import Hierarchy
+
+    rng = np.random.default_rng(5)
+    n = 7
+    kept = Hierarchy(qprr.MoorePenrose(), [], resolve("daqp"), n)
+    lb, ub = np.full(n, -0.4), np.full(n, 0.4)
+    limits = qprr.JointLimits(np.full(n, -INF), np.full(n, INF), ub)
+    for scale in (0.1, 3.0, 3.0, 0.1, 0.1, 3.0):  # the box binds at the large twists only
+        tasks = [(rng.normal(size=(3, n)), scale * rng.normal(size=3)),
+                 (rng.normal(size=(3, n)), scale * rng.normal(size=3))]
+        fresh = qprr.solve_priority(tasks, limits=limits)
+        again = kept.solve(tasks, lb, ub)
+        assert np.abs(again.qdot - fresh.qdot).max() <= 1e-9
+        assert np.abs(again.residuals - fresh.residuals).max() <= 1e-9

@@ -132,6 +132,7 @@ class Hierarchy:
             W=variant.W if variant.has_joint_weight() else None,  # type: ignore[attr-defined]
             rho=0.0) if self.undamped else variant
         self.box_kernel = Kernel(variant, constraints, solver, n)
+        self._blocked: dict[int, bool] = {}  # undamped levels the box blocked at the last call
         self._psd = backend("daqp", PSD_SETTINGS) \
             if self.undamped and solver.name in ("daqp", "quadprog") else solver
 
@@ -162,7 +163,7 @@ class Hierarchy:
                 sol, form = self._check(None, J, xi, xi, x, lb, ub, 0.0, None, "-"), "fixed"
             else:
                 assert U is not None
-                sol, form = self._level(J, xi, A, A @ x, U[:, :r].T, lb, ub)
+                sol, form = self._level(J, xi, A, A @ x, U[:, :r].T, lb, ub, len(levels))
             levels.append(sol)
             forms.append(form)
             x = sol.qdot if lb is None or ub is None else np.clip(sol.qdot, lb, ub)
@@ -172,18 +173,26 @@ class Hierarchy:
         return self._result(tasks, x, levels, forms, lb, ub)
 
     def _level(self, J: np.ndarray, xi: np.ndarray, A: np.ndarray, b: np.ndarray,
-               Ur: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None
+               Ur: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None, k: int = 0
                ) -> tuple[Solution, str]:
-        """Level k through the kernel (module docstring: the forms and what is checked)."""
+        """Level k through the kernel (module docstring: the forms and what is checked). An
+        undamped level the box blocked at the previous call (along a trajectory, the next
+        step's box usually blocks it too) goes straight to the least-squares stage, which
+        gives the least-norm form's answer as well when nothing blocks it: t* then meets the
+        reachable rows."""
         if not self.undamped:
             return self._run(Level(self.variant, A, b, None, self.rcond), J, xi, lb, ub), "ls"
         eq = Level(self.variant, A, b, Ur, self.rcond)
-        try:
-            return self._run(eq, J, xi, lb, ub), "eq"
-        except InfeasibleError:
-            pass
+        if not self._blocked.get(k, False):
+            try:
+                return self._run(eq, J, xi, lb, ub), "eq"
+            except InfeasibleError:
+                self._blocked[k] = True
         ls = Level(self._ls_base, A, b, None, self.rcond)
         t = J @ self._backend(ls, J, xi, lb, ub, self._psd).qdot  # t* = J_kθ̇*, unique
+        gap = float(np.abs(Ur @ (t - xi)).max())
+        if gap <= self.tol * max(1.0, float(np.abs(xi).max())):
+            self._blocked[k] = False  # nothing blocks it: the least-norm form next time
         return self._run(eq, J, t, lb, ub, ls, xi), "ls"
 
     def _backend(self, level: Level, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
