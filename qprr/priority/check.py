@@ -12,7 +12,8 @@ from qprr.priority.level import Level
 def level_check(level: Level, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
                 lb: np.ndarray | None, ub: np.ndarray | None, tol: float, kkt: bool = False
                 ) -> tuple[np.ndarray | None, float, float, str]:
-    """The certificate of one level's answer x: ``(reference, deviation, tolerance, problem)``.
+    """The certificate of one level's answer x: ``(reference, deviation, tolerance, problem)``
+    (J the level's Jacobian, body or spatial, with ξ in its frame).
 
     * No bound active (and ``kkt`` False): x against the level's closed form
       (:meth:`Level.closed_form`, the null-space step of the recursion), max |x − ref|

@@ -85,7 +85,8 @@ def damping_of(variant: Variant, J: np.ndarray) -> float:
 @dataclass(frozen=True, repr=False)
 class Level(Variant):
     """Level k's QP: the objective of ``base`` on (J_k, ξ_k) with the rows Aθ̇ = b kept (module
-    docstring).
+    docstring). J_k is the level's Jacobian, body or spatial (the hierarchy's one frame), with
+    ξ_k in that frame; a posture level's J_k is I.
 
     Args:
         base: The objective: a damped variant (form ``"ls"``) or Moore–Penrose/Weighted (form
