@@ -355,3 +355,14 @@ def test_a_kept_hierarchy_gives_the_answers_of_fresh_solves():
         again = kept.solve(tasks, lb, ub)
         assert np.abs(again.qdot - fresh.qdot).max() <= 1e-9
         assert np.abs(again.residuals - fresh.residuals).max() <= 1e-9
+
+
+def test_qp_with_rows_stacks_the_hierarchy_rows_above_the_variants_own():
+    J, xi = np.array([[1.0, 2.0, 0.0]]), np.array([0.5])
+    qp = qprr.MoorePenrose().qp(J, xi)  # fat J: P = I, A = J, b = ξ
+    A, b = np.array([[0.0, 0.0, 1.0]]), np.array([0.2])
+    both = qp.with_rows(A, b)
+    assert np.array_equal(both.A, np.vstack([A, J])) and np.array_equal(both.b, [0.2, 0.5])
+    assert qp.with_rows(np.zeros((0, 3)), np.zeros(0)) is qp
+    damped = qprr.Damped(rho=0.1).qp(J, xi).with_rows(A, b)  # no rows of its own
+    assert np.array_equal(damped.A, A) and np.array_equal(damped.b, b)

@@ -117,9 +117,6 @@ class Level(Variant):
             return self.base.qp(self.rows @ J, self.rows @ xi).with_rows(self.A, self.b)
         return self.base.qp(J, xi).with_rows(self.A, self.b)
 
-    def constraint_rows(self, J: np.ndarray) -> np.ndarray | None:
-        return self.qp(J, np.zeros(J.shape[0])).A
-
     def validate(self, J: np.ndarray) -> None:
         if self.rows is None:
             self.base.validate(J)

@@ -17,9 +17,9 @@ class PrioritySolution:
         qdot: Joint rates (n,).
         residuals: ‖J_kθ̇ − ξ_k‖ per level, highest priority first (L,).
         closed_form: With no bound active at any level, the recursive closed form (Siciliano &
-            Slotine) it was compared with; otherwise the last QP's certified reference (its
-            closed form with the active joints fixed at their bounds). None with the
-            cross-check off.
+            Slotine) it was compared with; otherwise the last level's reference: its own closed
+            form when none of its bounds is active, None when its KKT conditions were checked
+            instead (:func:`~qprr.priority.check.level_check`). None with the cross-check off.
         deviation: With no bound active at any level, max |θ̇ − closed form| (the recursion);
             otherwise that of the level with the least margin to its tolerance (its closed
             form's deviation, or its KKT stationarity residual: see
@@ -28,7 +28,8 @@ class PrioritySolution:
         active: Joints at a bound in the answer (n,).
         solver: Name of the backend.
         levels: Each level's checked :class:`~qprr.solution.Solution` (its ``qdot`` is the
-            level's θ̇*_k, its ``residual`` ‖J_kθ̇*_k − ξ_k‖).
+            level's θ̇*_k, its ``residual`` ‖J_kθ̇*_k − ξ_k‖, its ``closed_form`` None where
+            its KKT conditions were checked).
         forms: Each level's form: ``"eq"`` (least norm, the reachable task rows met), ``"ls"``
             (least squares) or ``"fixed"`` (nothing left to move: the higher levels fix θ̇, or
             J_k has no direction left).

@@ -91,14 +91,6 @@ class Variant:
         q[...] = qp.q
         return QP(P, q, qp.A, qp.b)
 
-    def constraint_rows(self, J: np.ndarray) -> np.ndarray | None:
-        """The rows A of the QP's equality constraint Aθ̇ = b at J (None without one): J itself
-        for an equality-constrained variant on a fat J. The cross-check's KKT sign test
-        removes their multipliers from the gradient."""
-        if self.equality_constrained and J.shape[0] < J.shape[1]:
-            return J
-        return None
-
     def validate(self, J: np.ndarray) -> None:
         """Check that the variant applies to J (rank, weight sizes); raise a QprrError if not."""
 
