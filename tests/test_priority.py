@@ -366,3 +366,31 @@ def test_qp_with_rows_stacks_the_hierarchy_rows_above_the_variants_own():
     assert qp.with_rows(np.zeros((0, 3)), np.zeros(0)) is qp
     damped = qprr.Damped(rho=0.1).qp(J, xi).with_rows(A, b)  # no rows of its own
     assert np.array_equal(damped.A, A) and np.array_equal(damped.b, b)
+
+
+@given(hierarchies(), st.sampled_from([0.0, 0.1]), st.floats(0.05, 0.6))
+@hsettings(20)
+def test_no_level_disturbs_the_levels_above_it(tasks, rho, qdot_max):
+    n = tasks[0][0].shape[1]
+    limits = qprr.JointLimits(np.full(n, -INF), np.full(n, INF), np.full(n, qdot_max))
+    variant = qprr.MoorePenrose() if rho == 0.0 else qprr.Damped(rho=rho)
+    full = qprr.solve_priority(tasks, variant, limits=limits)
+    for k in range(1, len(tasks)):
+        upper = qprr.solve_priority(tasks[:k], variant, limits=limits)
+        for J, _ in tasks[:k]:  # every level above k keeps its task value
+            assert np.abs(J @ full.qdot - J @ upper.qdot).max() <= 1e-9
+        assert np.abs(full.residuals[:k] - upper.residuals).max() <= 1e-9
+
+
+def test_ur5e_pose_levels_leave_the_posture_nothing():
+    ur5e = robot("ur5e")
+    q = np.array([0.3, -1.3, 1.6, -1.8, 0.9, 0.4])
+    g, J = ur5e.fk_jacobian(q, "body")
+    R = g[:3, :3]
+    tasks = [(R @ J[:3], np.array([0.05, 0.0, 0.0])), (R @ J[3:], np.array([0.0, 0.1, 0.0])),
+             (np.eye(6), -q)]
+    sol = qprr.solve_priority(tasks)
+    assert sol.forms == ("eq", "eq", "fixed")  # 6 joints, 6 rows: the posture cannot act
+    full = np.linalg.solve(np.vstack([R @ J[:3], R @ J[3:]]), np.array([0.05, 0, 0, 0, 0.1, 0]))
+    assert np.abs(sol.qdot - full).max() <= 1e-9 * max(1.0, np.abs(full).max())
+    assert sol.residuals[2] == pytest.approx(np.linalg.norm(sol.qdot + q))
