@@ -40,6 +40,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-trajectory", action="store_true",
                         help="skip the whole-trajectory runs")
+    parser.add_argument("--no-priority", action="store_true",
+                        help="skip the strict task priority problems")
     parser.add_argument("--jobs", type=int, default=1, help="parallel processes (joblib)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="run on a Dask cluster (e.g. tcp://10.0.0.5:8786); needs "
@@ -74,6 +76,7 @@ def config_from_args(args: argparse.Namespace) -> CompareConfig:
                   scheduler=getattr(args, "scheduler", None),
                   overrides=_parse_overrides(getattr(args, "overrides", []) or []),
                   trajectory=not getattr(args, "no_trajectory", False),
+                  priority=not getattr(args, "no_priority", False),
                   progress=not getattr(args, "quiet", False))
     if getattr(args, "quick", False):
         return CompareConfig.quick(**kwargs)

@@ -149,14 +149,14 @@ class CompareConfig:
     @classmethod
     def quick(cls, **kwargs: Any) -> CompareConfig:
         """A small sweep (seconds): 5 cases (a trajectory sample, two random configurations, two
-        near-singular ones) and a 20-step Euler trajectory per solver × variant at the default
-        and accurate levels."""
+        near-singular ones), the priority problems, and a 20-step Euler trajectory per solver
+        × variant at the default and accurate levels."""
         base: dict[str, Any] = dict(
             robots=("panda", "ur5e", "planar3r"), n_trajectory=1, n_random=1, path_scale=0.25,
             trajectory_dt=0.1, trajectory_integrator="euler",
             trajectory_levels=("default", "accurate"),
             only=("panda/trajectory/0", "panda/random/0", "panda/singular/wrist",
-                  "ur5e/singular/wrist", "planar3r/random/0"))
+                  "ur5e/singular/wrist", "planar3r/random/0", "panda/priority/"))
         base.update(kwargs)
         return cls(**base)
 
