@@ -49,10 +49,17 @@ print(f"{'plan':<28} {'max position error':>19} {'max rotation error':>19} {'act
 for name, traj in (("priority (Moore–Penrose)", prio), ("single pose task (Damped)", single)):
     print(f"{name:<28} {1e3 * traj.position_error.max():>16.3f} mm "
           f"{np.degrees(traj.rotation_error.max()):>15.2f} deg {int(traj.n_active.max()):>7}")
+
+
+def rounded(x: float) -> str:
+    """Values at round-off level vary from run to run: printed as such."""
+    return "< 1e-12" if abs(x) < 1e-12 else f"{x:.1e}"
+
+
 print(f"priority, level residuals ‖J_kθ̇ − ξ_k‖ (max over the samples): position "
-      f"{res[:, 0].max():.1e} m/s, orientation {res[:, 1].max():.2f} rad/s, posture "
+      f"{rounded(res[:, 0].max())} m/s, orientation {res[:, 1].max():.2f} rad/s, posture "
       f"{res[:, 2].max():.2f} rad/s")
-print(f"largest check deviation along the plan: {np.nanmax(prio.deviation):.1e}")
+print(f"largest check deviation along the plan: {rounded(np.nanmax(prio.deviation))}")
 
 # One hierarchy on its own, where nothing binds: the recursive closed form (Siciliano & Slotine)
 g, J = robot.fk_jacobian(q0 + 0.1)
@@ -60,8 +67,8 @@ R = g[:3, :3]
 levels = [(R @ J[:3], np.array([0.1, 0.0, -0.05])), (R @ J[3:], np.array([0.0, 0.0, 0.8])),
           (np.eye(7), q0 - (q0 + 0.1))]
 sol = qprr.solve_priority(levels, qprr.Damped(rho=0.05))
-print(f"{sol!r}: forms {sol.forms}, |θ̇ − recursive closed form| = "
-      f"{np.abs(sol.qdot - sol.closed_form).max():.1e}")
+print(f"residuals {np.round(sol.residuals, 4)}, forms {sol.forms}, "
+      f"|θ̇ − recursive closed form| = {rounded(np.abs(sol.qdot - sol.closed_form).max())}")
 
 # Figure: position and rotation errors of both plans, and the posture's distance to q_rest
 fig = Figure(figsize=(10, 7.5))
