@@ -236,6 +236,20 @@ def test_every_backend_damped_with_bounds(name):
 
 
 @pytest.mark.parametrize("name", qprr.installed_backends())
+def test_every_backend_moore_penrose_with_a_blocking_box(name):
+    rng = np.random.default_rng(15)  # the box blocks levels 1-3: least-squares stages
+    n = 7
+    tasks = [(rng.normal(size=(3, n)), rng.normal(size=3)),
+             (rng.normal(size=(3, n)), rng.normal(size=3)), (np.eye(n), rng.normal(size=n))]
+    limits = qprr.JointLimits(np.full(n, -INF), np.full(n, INF), np.full(n, 0.3))
+    sol = qprr.solve_priority(tasks, limits=limits, solver=name)
+    exact = qprr.solve_priority(tasks, limits=limits, solver="daqp")
+    assert "ls" in sol.forms
+    tol = 1e-8 if name in EXACT_BACKENDS else 1e-5
+    assert np.abs(sol.qdot - exact.qdot).max() <= tol * max(1.0, np.abs(exact.qdot).max())
+
+
+@pytest.mark.parametrize("name", qprr.installed_backends())
 def test_every_backend_moore_penrose_without_bounds(name):
     rng = np.random.default_rng(12)
     tasks = [(rng.normal(size=(3, 7)), rng.normal(size=3)), (np.eye(7), rng.normal(size=7))]

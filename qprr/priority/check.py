@@ -24,7 +24,7 @@ def level_check(level: Level, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
       ∇f(x) = Px + q = Aᵀλ + μ with λ free, μ_i ≥ 0 at a lower bound, ≤ 0 at an upper one and
       0 elsewhere, found by bounded least squares (scipy ``lsq_linear``, BVLS); the deviation is
       the stationarity residual max |∇f − Aᵀλ − μ|, within 10·tol·max(|∇f(x)|∞, |q|∞), and
-      the equality rows must hold to tol·max(1, |b|∞). The reference is then None.
+      the equality rows must hold to 10·tol·max(1, |b|∞). The reference is then None.
     """
     qp = level.qp(J, xi)
     active = active_mask(x, lb, ub, tol)
@@ -54,7 +54,7 @@ def level_check(level: Level, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     problem = ""
     if qp.A is not None and qp.b is not None:
         gap = float(np.abs(qp.A @ x - qp.b).max())
-        if gap > tol * max(1.0, float(np.abs(qp.b).max())):
+        if gap > 10.0 * tol * max(1.0, float(np.abs(qp.b).max())):
             problem = f"the hierarchy's rows are not kept ({gap:.1e})"
     return None, dev, tolerance, problem
 

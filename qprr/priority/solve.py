@@ -11,7 +11,8 @@ infeasibility test and the failure policy of :func:`qprr.solve`).
 Forms. Damped variants: the least-squares form (strictly convex). Moore–Penrose and Weighted:
 the least-norm form min ½θ̇ᵀWθ̇ s.t. the rows above and the level's reachable task rows met
 exactly; when the box makes that infeasible, the least-squares form with ρ = 0 (positive
-semidefinite, solved on DAQP's proximal-point iterations, :data:`PSD_SETTINGS`) gives the
+semidefinite, solved on DAQP's proximal-point iterations whatever the backend,
+:data:`PSD_SETTINGS`) gives the
 optimal task value t* = J_kθ̇* (unique), and the least-norm form meeting t* gives θ̇*_k. Each
 level's answer is thus the W-least-norm point of its optimal set, and the hierarchy's answer is
 unique.
@@ -67,8 +68,9 @@ Tasks = list[tuple[np.ndarray, np.ndarray]]
 PSD_SETTINGS: dict[str, Any] = {"primal_tol": 1e-12, "eps_prox": 1.0, "eta_prox": 1e-13,
                                 "time_limit": 1.0}
 
-#: Relative widening of the box for a level the backend refused although it is feasible by
-#: construction (the answer is clipped back into the box; the rows move by at most this).
+#: Relative widening of the box for a level an exact backend refused although it is feasible
+#: by construction (the answer is clipped back into the box; the rows move by at most this);
+#: an iterative backend's box is widened by its own tolerance.
 WIDEN = 1e-11
 
 
@@ -133,8 +135,12 @@ class Hierarchy:
             rho=0.0) if self.undamped else variant
         self.box_kernel = Kernel(variant, constraints, solver, n)
         self._blocked: dict[int, bool] = {}  # undamped levels the box blocked at the last call
-        self._psd = backend("daqp", PSD_SETTINGS) \
-            if self.undamped and solver.name in ("daqp", "quadprog") else solver
+        self._psd = solver
+        if self.undamped:
+            try:
+                self._psd = backend("daqp", PSD_SETTINGS)
+            except SolverError:  # daqp missing: the backend's own (quadprog then refuses it)
+                pass
 
     @property
     def tol(self) -> float:
@@ -185,40 +191,57 @@ class Hierarchy:
         eq = Level(self.variant, A, b, Ur, self.rcond)
         if not self._blocked.get(k, False):
             try:
-                return self._run(eq, J, xi, lb, ub), "eq"
+                return self._run(eq, J, xi, lb, ub, constructed=False), "eq"
             except InfeasibleError:
                 self._blocked[k] = True
         ls = Level(self._ls_base, A, b, None, self.rcond)
-        t = J @ self._backend(ls, J, xi, lb, ub, self._psd).qdot  # t* = J_kθ̇*, unique
+        x = self._semidefinite(ls, J, xi, lb, ub).qdot
+        t = J @ (x if lb is None or ub is None else np.clip(x, lb, ub))  # t* = J_kθ̇*, unique
         gap = float(np.abs(Ur @ (t - xi)).max())
         if gap <= self.tol * max(1.0, float(np.abs(xi).max())):
             self._blocked[k] = False  # nothing blocks it: the least-norm form next time
         return self._run(eq, J, t, lb, ub, ls, xi), "ls"
 
+    def _semidefinite(self, ls: Level, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
+                      ub: np.ndarray | None) -> Solution:
+        """The positive semidefinite least-squares stage, on daqp with :data:`PSD_SETTINGS`
+        whatever the backend: quadprog refuses a singular Hessian, and an iterative backend's
+        t* (accurate to its tolerance only) would leave the least-norm stage that meets it
+        infeasible by as much. The stage decides t* only: θ̇*_k comes from the least-norm QP,
+        on the backend."""
+        return self._backend(ls, J, xi, lb, ub, self._psd)
+
     def _backend(self, level: Level, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
-                 ub: np.ndarray | None, solver: Backend | None = None) -> Solution:
+                 ub: np.ndarray | None, solver: Backend | None = None,
+                 constructed: bool = True) -> Solution:
         """The level's QP through the kernel: its backend call, bound check and failure policy
-        (the kernel's cross-check off: :func:`level_check` is the levels' certificate)."""
+        (the kernel's cross-check off: :func:`level_check` is the levels' certificate). Every
+        QP here but an undamped level's first, least-norm attempt at ξ_k (``constructed``
+        False) is feasible by construction: the answer above lies in the box and meets the
+        rows, and a blocked level's t* is met by the least-squares stage's answer."""
         kernel = Kernel(level, self.constraints, self.backend if solver is None else solver,
                         self.n, cross_check="off", fallback=self.fallback)
         try:
             return kernel.solve_checked(J, xi, lb, ub)
-        except SolverError:
-            if lb is None or ub is None or not len(level.A):
+        except (SolverError, InfeasibleError) as err:
+            if lb is None or ub is None or (isinstance(err, InfeasibleError)
+                                            and not constructed):
                 raise
-        # The rows above and the bounds they left active are often dependent (a face of the
-        # box, a single point): an active-set solver may then call the feasible problem
-        # infeasible on round-off. Once more with the box widened by WIDEN, then clipped.
-        pad = WIDEN * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
+        # The rows above (and a blocked level's t*) and the bounds they left active are often
+        # dependent (a face of the box, a single point): a solver may then call the problem,
+        # feasible by construction, infeasible on round-off. Once more with the box widened by
+        # WIDEN, then clipped.
+        widen = WIDEN if kernel.backend.exact else kernel.tol  # an iterative one: its accuracy
+        pad = widen * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
         sol = kernel.solve_checked(J, xi, lb - pad, ub + pad)
         return replace(sol, qdot=np.clip(sol.qdot, lb, ub), lb=lb, ub=ub)
 
     def _run(self, level: Level, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
              ub: np.ndarray | None, ls: Level | None = None,
-             xi_task: np.ndarray | None = None) -> Solution:
+             xi_task: np.ndarray | None = None, constructed: bool = True) -> Solution:
         """Solve one level's QP at ξ and check it; with ``ls`` (the least-squares form of the
         level, at the task's own ``xi_task``) that form's KKT conditions are checked too."""
-        raw = self._backend(level, J, xi, lb, ub)
+        raw = self._backend(level, J, xi, lb, ub, constructed=constructed)
         return self._check(level, J, xi, xi if xi_task is None else xi_task, raw.qdot, lb, ub,
                            raw.solve_time, raw.fallback, raw.solver, ls)
 
