@@ -408,3 +408,22 @@ def test_ur5e_pose_levels_leave_the_posture_nothing():
     full = np.linalg.solve(np.vstack([R @ J[:3], R @ J[3:]]), np.array([0.05, 0, 0, 0, 0.1, 0]))
     assert np.abs(sol.qdot - full).max() <= 1e-9 * max(1.0, np.abs(full).max())
     assert sol.residuals[2] == pytest.approx(np.linalg.norm(sol.qdot + q))
+
+
+@pytest.mark.parametrize("threshold", [0.05, 5.0], ids=["undamped-here", "damped-here"])
+def test_adaptive_damping_levels_follow_their_own_rho(threshold):
+    # AdaptiveDamped's ρ(J_k) is 0 where σ_min(J_k) ≥ threshold: that level is then the
+    # Moore–Penrose one; below it the damped one — each level with the ρ of its own J_k
+    rng = np.random.default_rng(8)
+    tasks = [(rng.normal(size=(3, 7)), rng.normal(size=3)), (np.eye(7), rng.normal(size=7))]
+    variant = qprr.AdaptiveDamped(rho_max=0.1, threshold=threshold)
+    sol = qprr.solve_priority(tasks, variant)
+    n = 7
+    y, P = np.zeros(n), np.eye(n)
+    for J, xi in tasks:
+        rho = variant.damping(J)
+        M = J @ P
+        pinv = scipy.linalg.pinv(M, atol=1e-9 * np.linalg.norm(J, 2), rtol=0.0)
+        inv = pinv if rho == 0.0 else M.T @ np.linalg.inv(M @ M.T + rho**2 * np.eye(len(M)))
+        y, P = y + inv @ (xi - J @ y), P - pinv @ M
+    assert np.abs(sol.qdot - y).max() <= 1e-9 * max(1.0, np.abs(y).max())

@@ -46,7 +46,13 @@ from qprr.cross_check import ATOL, active_mask, report
 from qprr.errors import CrossCheckError, InfeasibleError, InputError, SolverError
 from qprr.kernel import Kernel, as_constraints
 from qprr.priority.check import level_check
-from qprr.priority.level import PRIORITY_RCOND, Level, rank_cut, recursive_closed_form
+from qprr.priority.level import (
+    PRIORITY_RCOND,
+    Level,
+    damping_of,
+    rank_cut,
+    recursive_closed_form,
+)
 from qprr.priority.solution import PrioritySolution
 from qprr.solution import Solution
 from qprr.solve import check_jacobian, check_tolerance, check_variant
@@ -129,18 +135,21 @@ class Hierarchy:
         self.rcond = float(getattr(variant, "rcond", PRIORITY_RCOND)) if rcond is None \
             else rcond
         self.undamped = isinstance(variant, Weighted)
-        # the least-squares form of an undamped level: the same W, ρ = 0
+        W = variant.W if variant.has_joint_weight() else None  # type: ignore[attr-defined]
+        # An undamped level (and a damped variant's level where its ρ(J_k) is 0, as
+        # AdaptiveDamped's away from singularities): the least-norm form on the same W, and the
+        # least-squares form with ρ = 0 (and the variant's task weight)
+        self._eq_base: Variant = variant if self.undamped else (
+            MoorePenrose() if W is None else Weighted(W=W))
         self._ls_base: Variant = DampedWeighted(
-            W=variant.W if variant.has_joint_weight() else None,  # type: ignore[attr-defined]
-            rho=0.0) if self.undamped else variant
+            W=W, rho=0.0, Wx=None if self.undamped else variant.Wx)  # type: ignore[attr-defined]
         self.box_kernel = Kernel(variant, constraints, solver, n)
         self._blocked: dict[int, bool] = {}  # undamped levels the box blocked at the last call
         self._psd = solver
-        if self.undamped:
-            try:
-                self._psd = backend("daqp", PSD_SETTINGS)
-            except SolverError:  # daqp missing: the backend's own (quadprog then refuses it)
-                pass
+        try:
+            self._psd = backend("daqp", PSD_SETTINGS)
+        except SolverError:  # daqp missing: the backend's own (quadprog then refuses it)
+            pass
 
     @property
     def tol(self) -> float:
@@ -186,9 +195,9 @@ class Hierarchy:
         step's box usually blocks it too) goes straight to the least-squares stage, which
         gives the least-norm form's answer as well when nothing blocks it: t* then meets the
         reachable rows."""
-        if not self.undamped:
+        if not self.undamped and damping_of(self.variant, J) > 0.0:
             return self._run(Level(self.variant, A, b, None, self.rcond), J, xi, lb, ub), "ls"
-        eq = Level(self.variant, A, b, Ur, self.rcond)
+        eq = Level(self._eq_base, A, b, Ur, self.rcond)
         if not self._blocked.get(k, False):
             try:
                 return self._run(eq, J, xi, lb, ub, constructed=False), "eq"
