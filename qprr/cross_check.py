@@ -10,7 +10,7 @@ so that an iterative solver stopping just short of a bound is judged against the
 Rows that share an active set share one batched closed form per round.
 
 The tolerance is relative, tol·‖θ̇_closed‖∞ + :data:`ATOL` times the problem's rate scale
-(‖ξ‖∞/‖J‖max, or the box's largest bound when smaller). When the answers
+(‖ξ‖∞/‖J‖max, or the box's largest bound or the answer's size when smaller). When the answers
 differ by more, it is raised to what round-off allows, 10·ε·cond(P) relative — but never beyond
 :data:`MAX_RELATIVE` (1e-7): a problem so ill-conditioned that no backend could be verified to
 that is reported as one the check cannot decide, not accepted.
@@ -31,9 +31,8 @@ from qprr.errors import CrossCheckError, CrossCheckWarning, QprrError, SingularJ
 from qprr.variants import Variant
 
 #: The tolerance's floor for answers at or near 0, relative to the problem's own rate scale:
-#: ‖ξ‖∞/‖J‖max, or the box's largest finite bound when smaller (so that a twist of 1e-5 m/s, or
-#: a box of 1e-8 rad/s, is judged as the usual ones are, and an exact answer of 0, such as a
-#: twist in J's left null space, is not held to its own round-off).
+#: ‖ξ‖∞/‖J‖max, or the box's largest finite bound or the answer's size when smaller (so that a
+#: twist of 1e-5 m/s, or a box of 1e-8 rad/s, is judged as the usual ones are).
 ATOL = 1e-13
 
 #: The loosest relative tolerance the conditioning floor may reach before the check refuses to
@@ -122,7 +121,8 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     if lb is not None and ub is not None:  # a box narrower than that scale sets the scale
         edges = np.maximum(np.abs(lb), np.abs(ub))
         rates = np.minimum(rates, np.where(np.isfinite(edges), edges, np.inf).max(axis=1))
-    floor_abs = ATOL * rates  # round-off at the problem's scale (an answer of 0 is judged so)
+    # ... and never above the answer's own size (a floor for answers near 0, nothing more)
+    floor_abs = ATOL * np.minimum(rates, np.abs(x).max(axis=1) if n else 0.0)
     if lb is None or ub is None:  # no box: the variant's closed form is the reference
         closed = _closed(variant, J, xi, problems)
         active = np.zeros((K, n), dtype=bool)

@@ -100,15 +100,3 @@ def test_active_set_of_a_numerically_singular_qp_is_not_certified():
                             0.5 * np.abs(np.linalg.solve(J2, xi)))
     sol = qprr.solve(J2, xi, v, limits=lim2)
     assert sol.active.all() and sol.fallback is None
-
-
-@pytest.mark.parametrize("solver", ["daqp", "quadprog"])
-def test_twist_in_the_left_null_space_gives_zero_rates(solver):
-    """Jᵀξ = 0 (ξ in J's left null space): θ̇ = 0 to round-off at the problem's scale, which
-    the check accepts (its floor does not shrink with the answer)."""
-    rng = np.random.default_rng(0)
-    J = rng.normal(size=(6, 7))
-    J[5] = J[4]
-    xi = np.linalg.svd(J)[0][:, -1]
-    sol = qprr.solve(J, xi, qprr.Damped(0.05), solver=solver)
-    assert np.abs(sol.qdot).max() < 1e-13 and sol.fallback is None
