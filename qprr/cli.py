@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 #: The variants the demo offers and which options each one uses.
-VARIANTS = ("damped", "moore_penrose", "weighted", "damped_weighted")
-_USES_RHO = {"damped", "damped_weighted"}
+VARIANTS = ("damped", "moore_penrose", "weighted", "damped_weighted", "adaptive_damped")
+_USES_RHO = {"damped", "damped_weighted", "adaptive_damped"}
 _USES_WEIGHTS = {"weighted", "damped_weighted"}
 DEFAULT_RHO = 0.02
 CROSS_CHECK = ("raise", "warn", "off")
@@ -53,11 +53,14 @@ def _variant(args: argparse.Namespace) -> Any:
 
     name = args.variant
     if args.rho is not None and name not in _USES_RHO:
-        raise UsageError(f"--rho does nothing for --variant {name} (only damped and "
-                         "damped_weighted use ρ); drop it or choose a damped variant")
+        raise UsageError(f"--rho does nothing for --variant {name} (only the damped "
+                         "variants use ρ); drop it or choose a damped variant")
     if args.weights is not None and name not in _USES_WEIGHTS:
         raise UsageError(f"--weights does nothing for --variant {name} (only weighted and "
                          "damped_weighted use W); drop it or choose a weighted variant")
+    if args.threshold is not None and name != "adaptive_damped":
+        raise UsageError(f"--threshold does nothing for --variant {name} (only "
+                         "adaptive_damped uses it); drop it or choose adaptive_damped")
     rho = DEFAULT_RHO if args.rho is None else args.rho
     W = None if args.weights is None else np.asarray(args.weights, dtype=float)
     if name == "moore_penrose":
@@ -66,6 +69,9 @@ def _variant(args: argparse.Namespace) -> Any:
         return qprr.Damped(rho=rho)
     if name == "weighted":
         return qprr.Weighted(W=W)
+    if name == "adaptive_damped":
+        threshold = 2.0 * rho if args.threshold is None else args.threshold
+        return qprr.AdaptiveDamped(rho, threshold)
     return qprr.DampedWeighted(W=W, rho=rho)
 
 
@@ -233,6 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--variant", default="damped", choices=VARIANTS, help="pseudo-inverse")
     d.add_argument("--rho", type=float, default=None,
                    help=f"damping ρ of the damped variants (default: {DEFAULT_RHO})")
+    d.add_argument("--threshold", type=float, default=None,
+                   help="σ_min below which adaptive_damped damps, up to ρ at σ_min = 0 "
+                        "(default: 2ρ)")
     d.add_argument("--weights", type=float, nargs="+", default=None,
                    help="diagonal joint weights W of the weighted variants (default: identity)")
     d.add_argument("--solver", default=None, help="QP backend (default: daqp)")
@@ -278,9 +287,14 @@ def _advice(err: Exception, args: argparse.Namespace) -> str:
                  "--rho > 0" if ill_posed else "the problem is ill-conditioned here")
         exact = err.solver in ("daqp", "quadprog")
         switch = "" if exact else ", use --solver daqp"
-        text = (f"QP answer from {err.solver!r} deviates from the closed form by "
-                f"{err.deviation:.3e} > {err.tolerance:.1e}; {cause}{switch}, or pass "
-                "--cross-check warn (or off) to accept it")
+        if "cannot be verified" in text:  # no backend can help: only the problem can change
+            text = (f"QP answer from {err.solver!r} cannot be verified: the problem is "
+                    "numerically rank-deficient here; use a damped --variant with --rho > 0, "
+                    "or pass --cross-check warn (or off) to accept it unverified")
+        else:
+            text = (f"QP answer from {err.solver!r} deviates from the closed form by "
+                    f"{err.deviation:.3e} > {err.tolerance:.1e}; {cause}{switch}, or pass "
+                    "--cross-check warn (or off) to accept it")
     return " ".join(text.split())
 
 

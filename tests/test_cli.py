@@ -122,6 +122,7 @@ def _qprr(*argv: str, cwd: Path) -> subprocess.CompletedProcess:
     (["demo", "--variant", "damped", "--weights", "1", "2"], "--weights does nothing"),
     (["demo", "--variant", "moore_penrose", "--rho", "0.1"], "--rho does nothing"),
     (["demo", "--variant", "weighted", "--rho", "0.1"], "--rho does nothing"),
+    (["demo", "--variant", "damped", "--threshold", "0.1"], "--threshold does nothing"),
     (["demo", "--solver", "foo", "--plot", ""], "unknown QP backend 'foo'"),
     (["demo", "--dt", "0", "--plot", ""], "--dt must be a positive"),
     (["compare", "--out", "/proc/cmp", "--quick"], "--out: cannot write in folder '/proc'"),
@@ -178,3 +179,11 @@ def test_missing_solver_extra_names_the_extra():
         _check_solver("no_such_solver")
     with pytest.raises(UsageError, match=r"pip install 'qpsolvers\[cvxopt\]'"):
         _check_solver("cvxopt")  # known to qpsolvers, not installed here, not a qprr extra
+
+
+def test_demo_adaptive_damped(tmp_path):
+    """--variant adaptive_damped plans with ρ_max = --rho and σ_min threshold --threshold."""
+    run = _qprr("demo", "--variant", "adaptive_damped", "--rho", "0.05", "--threshold", "0.1",
+                "--short", "--plot", "", "--json", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert "AdaptiveDamped(rho_max=0.05, threshold=0.1" in run.stdout
