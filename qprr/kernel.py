@@ -27,7 +27,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linprog
 
 from qprr.backends import FALLBACKS, Backend, BackendResult, backend, checked_result
 from qprr.constraints import Constraint
@@ -340,6 +339,8 @@ def _within(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
 def _feasible(A: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> bool:
     """Is {θ̇ : Aθ̇ = b, lb ≤ θ̇ ≤ ub} non-empty? (an LP feasibility problem on the QP's own
     equality rows: Jθ̇ = ξ for an equality-constrained variant)."""
+    from scipy.optimize import linprog  # (only on a failure: not with import qprr)
+
     bounds = [(None if not np.isfinite(a) else a, None if not np.isfinite(b) else b)
               for a, b in zip(lb, ub, strict=True)]
     res = linprog(np.zeros(A.shape[1]), A_eq=A, b_eq=b, bounds=bounds, method="highs")

@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.integrate import solve_ivp
 
 from qprr.backends import Backend, trajectory_backend
 from qprr.constraints import Constraint, configuration_box
@@ -233,6 +232,8 @@ def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
         stats["n_act"] = max(stats["n_act"], s.n_active)
         stats["time"] += s.solve_time
         return s.qdot
+
+    from scipy.integrate import solve_ivp  # (rk45 only: not with import qprr)
 
     try:
         res = solve_ivp(rhs, (t, t + h), q, method="RK45", rtol=rtol, atol=atol)

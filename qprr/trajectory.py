@@ -11,15 +11,17 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import CubicHermiteSpline, PPoly
 
 from qprr.errors import InputError
 from qprr.records import Summary, columns, dataframe, load_npz, save_npz, write_csv
 from qprr.reprs import short_repr
+
+if TYPE_CHECKING:  # SciPy's interpolate is imported when a spline is built
+    from scipy.interpolate import PPoly
 
 
 @runtime_checkable
@@ -115,6 +117,8 @@ class JointSpline(PiecewiseReference):
             if not np.all(np.isfinite(a)):
                 raise InputError(name, "contains NaN or inf.")
         self.n = q.shape[1]
+        from scipy.interpolate import CubicHermiteSpline
+
         self._set_spline(CubicHermiteSpline(t, q, qdot, axis=0), t[0], t[-1])
 
 

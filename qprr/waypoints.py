@@ -21,7 +21,6 @@ from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.spatial.transform import Rotation
 
 from qprr import lie
 from qprr.errors import InputError
@@ -174,6 +173,8 @@ class Waypoints:
         R = g[:, :3, :3]
         # r_k: exponential coordinates of R_k, ‖r‖ ≤ π (Lynch & Park eq. 3.58). SciPy's rotvec
         # is used because lie.rotation_log returns 0 for an exact half-turn.
+        from scipy.spatial.transform import Rotation  # (naive twists only)
+
         r = Rotation.from_matrix(np.array(R)).as_rotvec()  # copy: SciPy 1.10–1.11 reject read-only
         dt = self._dt[:, None]
         pdot = np.diff(p, axis=0) / dt  # ṗ ≈ (p_{k+1} − p_k)/Δt_k

@@ -78,3 +78,21 @@ def test_a_missing_extra_is_one_line_naming_it():
     finally:
         del EXTRA_OF["qprr_test_missing"]
     check(("numpy",), "anything")  # installed: no error
+
+
+def test_import_qprr_leaves_the_heavy_dependencies_for_first_use():
+    """``import qprr`` (issue 11) imports neither SciPy, qpsolvers, matplotlib nor a QP backend:
+    each comes with the first call that needs it; and a first solve then works."""
+    heavy = ["scipy", "scipy.sparse", "scipy.linalg", "qpsolvers", "matplotlib", "daqp",
+             "osqp", "proxsuite", "piqp", "clarabel", "quadprog"]
+    code = (f"import sys, qprr; print(' '.join(m for m in {heavy!r} if m in sys.modules)); "
+            "import numpy as np; s = qprr.solve(np.eye(6, 7), np.ones(6), qprr.Damped()); "
+            "print(s.solver, 'daqp' in sys.modules)")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH",
+                                                                                  "")]))
+    run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    loaded, solved = run.stdout.splitlines()
+    assert loaded == ""
+    assert solved == "daqp True"

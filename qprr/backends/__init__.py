@@ -11,6 +11,7 @@ exact fallback of the step kernel) is :mod:`qprr.kernel`'s.
 
 from __future__ import annotations
 
+import importlib.util
 from typing import Any
 
 from qprr.backends.base import Backend, BackendResult, checked_result
@@ -45,7 +46,16 @@ def installed_backends() -> list[str]:
 
 
 def default_backend() -> str:
-    """The fastest exact dense backend installed (daqp), else the first installed one."""
+    """The fastest exact dense backend installed (daqp), else the first installed one.
+
+    A preferred backend with a native path is found without importing qpsolvers (which
+    imports every installed solver and scipy.sparse: about a second)."""
+    for name in PREFERENCE:
+        native = FastBackend._registry.get(name)
+        if native is None:
+            break  # the next preference is known only through qpsolvers
+        if importlib.util.find_spec(native.module) is not None:
+            return name
     installed = installed_backends()
     for name in PREFERENCE:
         if name in installed:

@@ -39,43 +39,105 @@ trajectory), :mod:`~qprr.compare.run` (the sweep, joblib/Dask), :mod:`~qprr.comp
 public is importable from ``qprr.compare``.
 """
 
-from qprr.compare.cases import (
-    SINGULAR_CONFIGURATIONS,
-    Case,
-    build_cases,
-    make_limits,
-    make_variant,
-)
-from qprr.compare.cli import add_arguments, config_from_args, main
-from qprr.compare.config import (
-    KINDS,
-    LEVEL_EPS,
-    LEVEL_TOLERANCE,
-    LEVELS,
-    LIMIT_FACTORIES,
-    LIMIT_MODES,
-    RUNTIME_KEYS,
-    SGM_SHIFT,
-    TIME_LIMIT,
-    TOLERANCE_FREE,
-    VARIANTS,
-    WELL_POSED_CONDITION,
-    CompareConfig,
-    level_settings,
-    register_limits,
-)
-from qprr.compare.metrics import qp_metrics, refusals, shifted_geometric_mean, summarize
-from qprr.compare.plot import plot_runtime_vs_error
-from qprr.compare.report import (
-    CSV_COLUMNS,
-    PRIORITY_COLUMNS,
-    TRAJECTORY_COLUMNS,
-    check_output_dir,
-    format_report,
-    machine_info,
-    write_report,
-)
-from qprr.compare.run import run_comparison
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the names for type checkers; at run time each is imported on first use
+    from qprr.compare.cases import (
+        SINGULAR_CONFIGURATIONS,
+        Case,
+        build_cases,
+        make_limits,
+        make_variant,
+    )
+    from qprr.compare.cli import add_arguments, config_from_args, main
+    from qprr.compare.config import (
+        KINDS,
+        LEVEL_EPS,
+        LEVEL_TOLERANCE,
+        LEVELS,
+        LIMIT_FACTORIES,
+        LIMIT_MODES,
+        RUNTIME_KEYS,
+        SGM_SHIFT,
+        TIME_LIMIT,
+        TOLERANCE_FREE,
+        VARIANTS,
+        WELL_POSED_CONDITION,
+        CompareConfig,
+        level_settings,
+        register_limits,
+    )
+    from qprr.compare.metrics import qp_metrics, refusals, shifted_geometric_mean, summarize
+    from qprr.compare.plot import plot_runtime_vs_error
+    from qprr.compare.report import (
+        CSV_COLUMNS,
+        PRIORITY_COLUMNS,
+        TRAJECTORY_COLUMNS,
+        check_output_dir,
+        format_report,
+        machine_info,
+        write_report,
+    )
+    from qprr.compare.run import run_comparison
+
+#: Where each public name lives: ``import qprr.compare`` (as ``qprr`` does for its CLI) imports
+#: none of the sweep's modules, so neither qpsolvers nor matplotlib, until a name is used.
+_HOME = {
+    "SINGULAR_CONFIGURATIONS": "qprr.compare.cases",
+    "Case": "qprr.compare.cases",
+    "build_cases": "qprr.compare.cases",
+    "make_limits": "qprr.compare.cases",
+    "make_variant": "qprr.compare.cases",
+    "add_arguments": "qprr.compare.cli",
+    "config_from_args": "qprr.compare.cli",
+    "main": "qprr.compare.cli",
+    "KINDS": "qprr.compare.config",
+    "LEVEL_EPS": "qprr.compare.config",
+    "LEVEL_TOLERANCE": "qprr.compare.config",
+    "LEVELS": "qprr.compare.config",
+    "LIMIT_FACTORIES": "qprr.compare.config",
+    "LIMIT_MODES": "qprr.compare.config",
+    "RUNTIME_KEYS": "qprr.compare.config",
+    "SGM_SHIFT": "qprr.compare.config",
+    "TIME_LIMIT": "qprr.compare.config",
+    "TOLERANCE_FREE": "qprr.compare.config",
+    "VARIANTS": "qprr.compare.config",
+    "WELL_POSED_CONDITION": "qprr.compare.config",
+    "CompareConfig": "qprr.compare.config",
+    "level_settings": "qprr.compare.config",
+    "register_limits": "qprr.compare.config",
+    "qp_metrics": "qprr.compare.metrics",
+    "refusals": "qprr.compare.metrics",
+    "shifted_geometric_mean": "qprr.compare.metrics",
+    "summarize": "qprr.compare.metrics",
+    "plot_runtime_vs_error": "qprr.compare.plot",
+    "CSV_COLUMNS": "qprr.compare.report",
+    "PRIORITY_COLUMNS": "qprr.compare.report",
+    "TRAJECTORY_COLUMNS": "qprr.compare.report",
+    "check_output_dir": "qprr.compare.report",
+    "format_report": "qprr.compare.report",
+    "machine_info": "qprr.compare.report",
+    "write_report": "qprr.compare.report",
+    "run_comparison": "qprr.compare.run",
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Import the module of a public name on first use (PEP 562)."""
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module 'qprr.compare' has no attribute {name!r}")
+    value = getattr(importlib.import_module(home), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __all__ = [
     "CSV_COLUMNS",

@@ -12,10 +12,6 @@ from collections.abc import Sequence
 from typing import Any
 
 from qprr.compare.config import LEVELS, LIMIT_MODES, VARIANTS, CompareConfig
-from qprr.compare.metrics import summarize
-from qprr.compare.plot import figure_class
-from qprr.compare.report import check_output_dir, fmt, md_table, write_report
-from qprr.compare.run import run_comparison
 from qprr.errors import InputError
 
 
@@ -85,6 +81,13 @@ def config_from_args(args: argparse.Namespace) -> CompareConfig:
 
 def main(args: argparse.Namespace) -> int:
     """``qprr compare``: run the sweep, write the report, print the headline tables."""
+    # (imported here, not with the module: ``qprr --help`` and ``qprr demo`` build this
+    # command's options and need neither qpsolvers nor matplotlib)
+    from qprr.compare.metrics import summarize
+    from qprr.compare.plot import figure_class
+    from qprr.compare.report import check_output_dir, fmt, md_table, write_report
+    from qprr.compare.run import run_comparison
+
     config = config_from_args(args).validate()
     check_output_dir(args.out)
     figure_class()  # matplotlib, needed at the end

@@ -7,7 +7,6 @@ from collections.abc import Sequence
 from typing import cast
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from qprr import lie
 from qprr.errors import InputError
@@ -164,6 +163,8 @@ class JointSplineMotion(PiecewiseReference, _JointMotion):
         self.joint_names = _joint_names(joint_names, self.n)
         self._method = "joint_spline"
         # clamped ("first derivative given") end conditions
+        from scipy.interpolate import CubicSpline  # (not with import qprr)
+
         self._set_spline(CubicSpline(ta, qa, axis=0, bc_type=((1, v0), (1, v1))), ta[0], ta[-1])
 
 

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from typing import ClassVar, cast
 
 import numpy as np
-from scipy.linalg import lapack
 
 from qprr.errors import InputError
 from qprr.validation import MAX_MAGNITUDE, check_scalar, check_spd
@@ -21,6 +20,7 @@ from qprr.variants.linalg import (
     add_to_diagonal,
     extreme_eigenvalues,
     identity_or,
+    lapack,
     min_norm_solve,
     singular_values,
     spd_solve,
@@ -134,7 +134,7 @@ class DampedWeighted(Variant):
                 raise InputError("W", f"expected shape ({n}, {n}), got {W.shape}.")
             if W_chol is None:
                 W_chol = np.linalg.cholesky(W)
-            WinvJt = lapack.dpotrs(W_chol, J.T, lower=1)[0]
+            WinvJt = lapack().dpotrs(W_chol, J.T, lower=1)[0]
         A = J.dot(WinvJt)
         if self.Wx is None:
             add_to_diagonal(A, rho**2)

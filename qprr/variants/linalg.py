@@ -6,12 +6,24 @@ or minimum-norm solution, so that round-off grows with cond(J), not cond(J)².
 
 from __future__ import annotations
 
-from typing import cast
+from types import ModuleType
+from typing import Any, cast
 
 import numpy as np
-from scipy.linalg import lapack
 
 from qprr.errors import SingularJacobianError
+
+_LAPACK: list[ModuleType] = []
+
+
+def lapack() -> Any:
+    """``scipy.linalg.lapack``, imported on the first closed form (not with ``import qprr``:
+    SciPy's linalg package takes about 0.3 s to import)."""
+    if not _LAPACK:
+        from scipy.linalg import lapack as module
+
+        _LAPACK.append(module)
+    return _LAPACK[0]
 
 
 def identity_or(W: np.ndarray | None, n: int) -> np.ndarray:
@@ -27,7 +39,7 @@ def add_to_diagonal(A: np.ndarray, value: float) -> None:
 def spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """A⁻¹b for a symmetric A, by Cholesky (LAPACK dposv) when A is positive definite, else by
     LU (np.linalg.solve, which raises LinAlgError when A is singular)."""
-    _, x, info = lapack.dposv(A, b)
+    _, x, info = lapack().dposv(A, b)
     return x if info == 0 else np.linalg.solve(A, b)
 
 
@@ -42,7 +54,7 @@ def min_norm_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     m, n = A.shape
     rhs = np.zeros(max(m, n))
     rhs[:m] = b
-    _, x, info = lapack.dgels(A, rhs)
+    _, x, info = lapack().dgels(A, rhs)
     if info != 0:
         raise np.linalg.LinAlgError(f"rank-deficient matrix in least squares (dgels info {info})")
     return cast(np.ndarray, x[:n])
@@ -50,7 +62,7 @@ def min_norm_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def triangular_solve(L: np.ndarray, b: np.ndarray, trans: int = 0) -> np.ndarray:
     """L⁻¹b (trans=0) or L⁻ᵀb (trans=1) for a lower-triangular L (LAPACK dtrtrs)."""
-    x, info = lapack.dtrtrs(L, b, lower=1, trans=trans)
+    x, info = lapack().dtrtrs(L, b, lower=1, trans=trans)
     if info != 0:
         raise np.linalg.LinAlgError(f"singular triangular factor (dtrtrs info {info})")
     return cast(np.ndarray, x)
