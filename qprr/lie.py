@@ -9,6 +9,7 @@ below 1e-5 rad; both are tested against independent references in ``tests/test_l
 
 from __future__ import annotations
 
+import math
 from typing import Any, cast
 
 import numpy as np
@@ -96,11 +97,12 @@ def project_to_se3(g: np.ndarray) -> np.ndarray:
 
 def inverse(g: np.ndarray) -> np.ndarray:
     """g⁻¹ = [[Rᵀ, −Rᵀp], [0, 1]] (Lynch & Park eq. 3.64)."""
-    R, p = g[:3, :3], g[:3, 3]
-    out = np.eye(4)
-    out[:3, :3] = R.T
-    out[:3, 3] = -R.T @ p
-    return out
+    (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz), _ = \
+        np.asarray(g, dtype=np.float64).tolist()
+    return np.array([[r00, r10, r20, -(r00 * px + r10 * py + r20 * pz)],
+                     [r01, r11, r21, -(r01 * px + r11 * py + r21 * pz)],
+                     [r02, r12, r22, -(r02 * px + r12 * py + r22 * pz)],
+                     [0.0, 0.0, 0.0, 1.0]])
 
 
 def _series(theta: float) -> tuple[float, float, float]:
@@ -109,7 +111,7 @@ def _series(theta: float) -> tuple[float, float, float]:
         t2 = theta * theta
         return 1.0 - t2 / 6.0 + t2 * t2 / 120.0, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (
             1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0)
-    s, c = np.sin(theta), np.cos(theta)
+    s, c = math.sin(theta), math.cos(theta)
     return s / theta, (1.0 - c) / theta**2, (theta - s) / theta**3
 
 
@@ -147,53 +149,156 @@ def rotation_log(R: np.ndarray) -> np.ndarray:
     [ω̂] = (R − Rᵀ)/(2 sin θ) away from π; near π the axis comes from the symmetric part
     (R + Rᵀ)/2 − cos θ·I = (1 − cos θ) ω̂ω̂ᵀ, its sign from R − Rᵀ.
     """
-    R = np.asarray(R, dtype=np.float64)
-    theta = rotation_angle(R)
-    vee = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if theta < np.pi - 1e-3:
-        a, _, _ = _series(theta)  # ½(R − Rᵀ)^∨ = sin θ ω̂ = (sin θ/θ) ω̂θ
-        return vee / a
-    S = 0.5 * (R + R.T) - np.cos(theta) * np.eye(3)
-    col = int(np.argmax(np.diag(S)))
-    axis = S[:, col] / np.linalg.norm(S[:, col])
-    if axis @ vee < 0.0:
-        axis = -axis
-    return cast(np.ndarray, theta * axis)
+    rows = np.asarray(R, dtype=np.float64).reshape(3, 3).tolist()
+    return np.array(_so3_log(rows[0], rows[1], rows[2]))
+
+
+def _so3_log(row0: list[float], row1: list[float], row2: list[float]
+             ) -> tuple[float, float, float]:
+    """:func:`rotation_log` of the rows of R, in plain floats (θ as :func:`rotation_angles`)."""
+    r00, r01, r02 = row0[:3]
+    r10, r11, r12 = row1[:3]
+    r20, r21, r22 = row2[:3]
+    vx, vy, vz = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
+    theta = math.atan2(math.sqrt(vx * vx + vy * vy + vz * vz), 0.5 * (r00 + r11 + r22 - 1.0))
+    if theta < math.pi - 1e-3:
+        a = _series(theta)[0]  # ½(R − Rᵀ)^∨ = sin θ ω̂ = (sin θ/θ) ω̂θ
+        return vx / a, vy / a, vz / a
+    ct = math.cos(theta)
+    S = ((r00 - ct, 0.5 * (r01 + r10), 0.5 * (r02 + r20)),
+         (0.5 * (r10 + r01), r11 - ct, 0.5 * (r12 + r21)),
+         (0.5 * (r20 + r02), 0.5 * (r21 + r12), r22 - ct))
+    col = max(range(3), key=lambda i: (S[i][i], -i))  # the first largest, as np.argmax
+    ax, ay, az = S[0][col], S[1][col], S[2][col]
+    scale = theta / math.sqrt(ax * ax + ay * ay + az * az)
+    if ax * vx + ay * vy + az * vz < 0.0:
+        scale = -scale
+    return scale * ax, scale * ay, scale * az
 
 
 def exp(xi: np.ndarray) -> np.ndarray:
     """Matrix exponential e^[ξ] = [[e^[ω], Vv], [0, 1]] of a twist ξ = (v, ω) (L&P eq. 3.88).
 
-    V = I + (1 − cos θ)/θ² [ω] + (θ − sin θ)/θ³ [ω]², θ = ‖ω‖ (series for small θ).
+    V = I + (1 − cos θ)/θ² [ω] + (θ − sin θ)/θ³ [ω]², θ = ‖ω‖ (series for small θ). Written
+    with plain floats (a few µs a call); :func:`exp_batch` is the same formula on K twists.
     """
-    xi = np.asarray(xi, dtype=np.float64)
-    v, w = xi[:3], xi[3:]
-    a, b, c = _series(float(np.linalg.norm(w)))
-    W = skew(w)
-    W2 = W @ W
-    g = np.eye(4)
-    g[:3, :3] = np.eye(3) + a * W + b * W2
-    g[:3, 3] = (np.eye(3) + b * W + c * W2) @ v
-    return g
+    vx, vy, vz, wx, wy, wz = np.asarray(xi, dtype=np.float64).reshape(6).tolist()
+    a, b, c = _series(math.sqrt(wx * wx + wy * wy + wz * wz))
+    # [ω]² = ωωᵀ − ‖ω‖² I
+    xx, yy, zz, xy, xz, yz = wx * wx, wy * wy, wz * wz, wx * wy, wx * wz, wy * wz
+    t2 = xx + yy + zz
+    R = ((1.0 + b * (xx - t2), -a * wz + b * xy, a * wy + b * xz),
+         (a * wz + b * xy, 1.0 + b * (yy - t2), -a * wx + b * yz),
+         (-a * wy + b * xz, a * wx + b * yz, 1.0 + b * (zz - t2)))
+    V = ((1.0 + c * (xx - t2), -b * wz + c * xy, b * wy + c * xz),
+         (b * wz + c * xy, 1.0 + c * (yy - t2), -b * wx + c * yz),
+         (-b * wy + c * xz, b * wx + c * yz, 1.0 + c * (zz - t2)))
+    (R0, R1, R2), (V0, V1, V2) = R, V
+    return np.array([[R0[0], R0[1], R0[2], V0[0] * vx + V0[1] * vy + V0[2] * vz],
+                     [R1[0], R1[1], R1[2], V1[0] * vx + V1[1] * vy + V1[2] * vz],
+                     [R2[0], R2[1], R2[2], V2[0] * vx + V2[1] * vy + V2[2] * vz],
+                     [0.0, 0.0, 0.0, 1.0]])
 
 
 def log(g: np.ndarray) -> np.ndarray:
     """Matrix logarithm: the twist ξ = (v, ω) with e^[ξ] = g, ‖ω‖ ≤ π (L&P §3.3.3.2).
 
-    v = V⁻¹p with V⁻¹ = I − ½[ω] + (1 − θ sin θ/(2(1 − cos θ)))/θ² [ω]² (series for small θ).
+    v = V⁻¹p with V⁻¹ = I − ½[ω] + (1 − θ sin θ/(2(1 − cos θ)))/θ² [ω]² (series for small θ);
+    ω as :func:`rotation_log`. Written with plain floats (a few µs a call); :func:`log_batch`
+    is the same formula on K poses.
     """
-    g = np.asarray(g, dtype=np.float64)
-    w = rotation_log(g[:3, :3])
-    theta = float(np.linalg.norm(w))
+    row0, row1, row2, _ = np.asarray(g, dtype=np.float64).tolist()
+    wx, wy, wz = _so3_log(row0, row1, row2)
+    px, py, pz = row0[3], row1[3], row2[3]
+    theta = math.sqrt(wx * wx + wy * wy + wz * wz)
     if theta < 1e-3:
         t2 = theta * theta
         d = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
     else:
-        d = (1.0 - theta * np.sin(theta) / (2.0 * (1.0 - np.cos(theta)))) / theta**2
-    W = skew(w)
-    out = np.empty(6)
-    out[:3] = (np.eye(3) - 0.5 * W + d * (W @ W)) @ g[:3, 3]
-    out[3:] = w
+        d = (1.0 - theta * math.sin(theta) / (2.0 * (1.0 - math.cos(theta)))) / theta**2
+    # (I − ½[ω] + d[ω]²) p, with [ω]²p = ω(ω·p) − ‖ω‖²p
+    wp = wx * px + wy * py + wz * pz
+    t2 = wx * wx + wy * wy + wz * wz
+    return np.array([px - 0.5 * (wy * pz - wz * py) + d * (wx * wp - t2 * px),
+                     py - 0.5 * (wz * px - wx * pz) + d * (wy * wp - t2 * py),
+                     pz - 0.5 * (wx * py - wy * px) + d * (wz * wp - t2 * pz), wx, wy, wz])
+
+
+def _series_batch(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_series` of K angles: sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³."""
+    t2 = theta * theta
+    small = theta < 1e-3
+    safe = np.where(small, 1.0, theta)
+    s, c = np.sin(safe), np.cos(safe)
+    a = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, s / safe)
+    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - c) / safe**2)
+    cc = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0, (safe - s) / safe**3)
+    return a, b, cc
+
+
+def skew_batch(w: np.ndarray) -> np.ndarray:
+    """[w] of K vectors (K×3 → K×3×3) (Lynch & Park eq. 3.30)."""
+    out = np.zeros((*w.shape[:-1], 3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return out
+
+
+def exp_batch(xi: np.ndarray) -> np.ndarray:
+    """e^[ξ_k] of K twists (K×6 → K×4×4): :func:`exp`'s formula (L&P eq. 3.88), vectorised."""
+    xi = np.asarray(xi, dtype=np.float64).reshape(-1, 6)
+    a, b, c = _series_batch(np.linalg.norm(xi[:, 3:], axis=1))
+    W = skew_batch(xi[:, 3:])
+    W2 = W @ W
+    eye = np.eye(3)
+    g = np.zeros((len(xi), 4, 4))
+    g[:, :3, :3] = eye + a[:, None, None] * W + b[:, None, None] * W2
+    V = eye + b[:, None, None] * W + c[:, None, None] * W2
+    g[:, :3, 3] = np.einsum("kij,kj->ki", V, xi[:, :3])
+    g[:, 3, 3] = 1.0
+    return g
+
+
+def log_batch(g: np.ndarray) -> np.ndarray:
+    """log g_k of K poses (K×4×4 → K×6): :func:`log`'s formula (L&P §3.3.3.2), vectorised."""
+    g = np.asarray(g, dtype=np.float64).reshape(-1, 4, 4)
+    R, p = g[:, :3, :3], g[:, :3, 3]
+    theta = rotation_angles(R)
+    vee = 0.5 * np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0],
+                          R[:, 1, 0] - R[:, 0, 1]], axis=-1)
+    w = vee / _series_batch(theta)[0][:, None]
+    half = np.flatnonzero(theta >= np.pi - 1e-3)
+    if half.size:  # near π: the axis from the symmetric part (rotation_log)
+        Rh, th = R[half], theta[half]
+        S = 0.5 * (Rh + np.swapaxes(Rh, 1, 2)) - np.cos(th)[:, None, None] * np.eye(3)
+        col = np.argmax(np.diagonal(S, axis1=1, axis2=2), axis=1)
+        axis = S[np.arange(len(half)), :, col]
+        axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+        flip = np.einsum("ki,ki->k", axis, vee[half]) < 0.0
+        axis[flip] *= -1.0
+        w[half] = th[:, None] * axis
+    theta = np.linalg.norm(w, axis=1)
+    small = theta < 1e-3
+    safe = np.where(small, 1.0, theta)
+    t2 = theta * theta
+    d = np.where(small, 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0,
+                 (1.0 - safe * np.sin(safe) / (2.0 * (1.0 - np.cos(safe)))) / safe**2)
+    W = skew_batch(w)
+    Vinv = np.eye(3) - 0.5 * W + d[:, None, None] * (W @ W)
+    out = np.empty((len(g), 6))
+    out[:, :3] = np.einsum("kij,kj->ki", Vinv, p)
+    out[:, 3:] = w
+    return out
+
+
+def inverse_batch(g: np.ndarray) -> np.ndarray:
+    """g_k⁻¹ = [[R_kᵀ, −R_kᵀp_k], [0, 1]] of K poses (K×4×4) (Lynch & Park eq. 3.64)."""
+    g = np.asarray(g, dtype=np.float64)
+    Rt = np.swapaxes(g[..., :3, :3], -1, -2)
+    out = np.zeros(g.shape)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, g[..., :3, 3])
+    out[..., 3, 3] = 1.0
     return out
 
 
@@ -233,8 +338,11 @@ __all__ = [
     "check_positive",
     "check_vector",
     "exp",
+    "exp_batch",
     "inverse",
+    "inverse_batch",
     "log",
+    "log_batch",
     "pose_error",
     "project_to_se3",
     "rotation_angle",
@@ -242,4 +350,5 @@ __all__ = [
     "rotation_exp",
     "rotation_log",
     "skew",
+    "skew_batch",
 ]

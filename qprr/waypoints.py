@@ -155,12 +155,12 @@ class Waypoints:
                 "so that no step rotates by nearly a half-turn.")
         if frame == "body":
             # ξ^b_k Δt_k = log(g_k⁻¹ g_{k+1}) (Lynch & Park §3.3.3.2, matrix log of SE(3))
-            logs = np.array([lie.log(lie.inverse(g[k]) @ g[k + 1]) for k in range(self.n - 1)])
+            logs = lie.log_batch(lie.inverse_batch(g[:-1]) @ g[1:])
             logs.flags.writeable = False
             self._log_body = logs
         else:
             # ξ^s_k Δt_k = log(g_{k+1} g_k⁻¹) = Ad_{g_k} log(g_k⁻¹ g_{k+1})
-            logs = np.array([lie.log(g[k + 1] @ lie.inverse(g[k])) for k in range(self.n - 1)])
+            logs = lie.log_batch(g[1:] @ lie.inverse_batch(g[:-1]))
             logs.flags.writeable = False
             self._log_spatial = logs
         return logs

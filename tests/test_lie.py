@@ -99,3 +99,50 @@ def test_project_to_se3_repairs_drift():
     g[:3, :3] += 1e-4
     fixed = lie.project_to_se3(g)
     lie.check_pose(fixed, "fixed", tol=1e-12)
+
+
+ANGLES = [0.0, 1e-12, 1e-7, 1e-3 - 1e-9, 1e-3 + 1e-9, 0.3, 2.0, np.pi - 1e-3 - 1e-9,
+          np.pi - 1e-3 + 1e-9, np.pi - 1e-6, np.pi - 1e-12, np.pi]
+
+
+def _twists(angle, count=8, seed=0):
+    """Twists (v, ω) with ‖ω‖ = angle about random axes (the first about x)."""
+    rng = np.random.default_rng(seed)
+    axes = rng.normal(size=(count, 3))
+    axes[0] = [1.0, 0.0, 0.0]
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    return np.hstack([rng.normal(size=(count, 3)), angle * axes])
+
+
+@pytest.mark.parametrize("angle", ANGLES)
+def test_exp_and_exp_batch_match_expm_near_zero_and_pi(angle):
+    xis = _twists(angle)
+    batch = lie.exp_batch(xis)
+    for xi, g in zip(xis, batch, strict=True):
+        reference = expm(hat(xi))
+        np.testing.assert_allclose(lie.exp(xi), reference, atol=1e-12)
+        np.testing.assert_allclose(g, lie.exp(xi), rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("angle", ANGLES)
+def test_log_and_log_batch_invert_exp_near_zero_and_pi(angle):
+    """The scalar log and the batch log are one formula: they agree to round-off, and both
+    invert expm (at π the sign of ω is a free choice, so exp(log g) = g is what is checked)."""
+    gs = np.array([expm(hat(xi)) for xi in _twists(angle, seed=1)])
+    batch = lie.log_batch(gs)
+    for g, xi in zip(gs, batch, strict=True):
+        one = lie.log(g)
+        np.testing.assert_allclose(xi, one, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(expm(hat(one)), g, atol=1e-12)
+        assert np.linalg.norm(one[3:]) == pytest.approx(angle, abs=1e-9)
+        R = g[:3, :3]
+        np.testing.assert_allclose(one[3:], lie.rotation_log(R), rtol=0, atol=1e-15)
+
+
+def test_inverse_batch_and_inverse_invert_poses():
+    gs = lie.exp_batch(np.random.default_rng(2).normal(size=(5, 6)))
+    inv = lie.inverse_batch(gs)
+    for g, gi in zip(gs, inv, strict=True):
+        np.testing.assert_allclose(gi, np.linalg.inv(g), atol=1e-14)
+        np.testing.assert_array_equal(lie.inverse(g), gi)
+    assert lie.log_batch(np.zeros((0, 4, 4))).shape == (0, 6)
