@@ -18,12 +18,13 @@ import numpy as np
 
 from qprr.backends import Backend
 from qprr.constraints import Constraint
+from qprr.deferred import DeferredChecks
 from qprr.errors import InputError
 from qprr.lie import inverse, log, pose_error
 from qprr.limits import JointLimits
 from qprr.robot import Robot
 from qprr.solution import Solution
-from qprr.stepper import Stepper
+from qprr.stepper import CHECK_CHUNK, Stepper
 from qprr.trajectory import JointTrajectory
 from qprr.variants import Variant
 
@@ -143,6 +144,22 @@ class RateField:
             assert g is not None  # the callers pass the current pose whenever the gain is set
             xi = xi + self.gain * _error_twist(g, desired, self.frame)
         return xi
+
+    def deferred(self) -> DeferredChecks:
+        """A block of rows for :meth:`rate`, :data:`~qprr.stepper.CHECK_CHUNK` rows long."""
+        return DeferredChecks(self.stepper.kernel, 6, self.robot.n, CHECK_CHUNK)
+
+    def rate(self, t: float, q: np.ndarray, dt: float, k: int,
+             deferred: DeferredChecks) -> np.ndarray:
+        """θ̇ at time t in segment k, configuration q, step dt: the evaluation of
+        :meth:`__call__` with its cross-check deferred to ``deferred``'s next flush."""
+        stepper = self.stepper
+        q = stepper._check_q(q)
+        J = stepper.jacobian(q)
+        xi = stepper._check_twist(self.twist(t, k, stepper.pose() if self.gain else None))
+        if stepper._validate_each_call:
+            stepper.variant.validate(J)
+        return deferred.solve(J, xi, q, dt, k)
 
     def __call__(self, t: float, q: np.ndarray, dt: float, k: int,
                  xi: np.ndarray | None = None) -> Solution:

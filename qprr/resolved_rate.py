@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import partial
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -125,7 +125,7 @@ def resolved_rate(
     field = RateField(robot, ref, variant, frame, limits, gain, trajectory_backend(solver),
                        cross_check, fallback, preserve_direction)
     method = f"resolved_rate/{integrator}/{variant.name}"
-    step: Callable[..., StepResult]
+    step: Callable[..., np.ndarray]
     if integrator == "rk45":
         step = partial(_rk45_step, rtol=rtol, atol=atol)
     else:
@@ -141,24 +141,24 @@ def resolved_rate(
     return traj
 
 
-StepResult = tuple[np.ndarray, np.ndarray, float, int, float]
-
 #: Per sample: (θ̇, deviation, active joints, solve time).
 Diag = tuple[np.ndarray, float, int, float]
 
 #: The configuration box (q_min, q_max) the limits keep, or None.
 Box = tuple[np.ndarray, np.ndarray] | None
 
+#: θ̇ = rate(t, θ, Δt, k): one evaluation of the rate field in segment k.
+Rate = Callable[[float, np.ndarray, float, int], np.ndarray]
 
-def _euler_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
-                box: Box) -> StepResult:
+
+def _euler_step(rate: Rate, k: int, t: float, q: np.ndarray, h: float,
+                box: Box) -> np.ndarray:
     """θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k (forward Euler, the notes' first-order scheme)."""
-    s = field(t, q, h, k)
-    return euler(q, h, s.qdot), s.qdot, s.deviation, s.n_active, s.solve_time
+    return euler(q, h, rate(t, q, h, k))
 
 
-def _rk4_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
-              box: Box) -> StepResult:
+def _rk4_step(rate: Rate, k: int, t: float, q: np.ndarray, h: float,
+              box: Box) -> np.ndarray:
     """Classical RK4: θ_{k+1} = θ_k + h/6 (k₁ + 2k₂ + 2k₃ + k₄) (Butcher 1.0/0.5/0.5/1.0).
 
     With limits, stage configurations are clipped into the limits, and a step whose combination
@@ -166,46 +166,122 @@ def _rk4_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
     """
     clip: Callable[[np.ndarray], np.ndarray] = (
         (lambda x: x) if box is None else (lambda x: np.clip(x, box[0], box[1])))
-    s1 = field(t, q, h, k)
-    s2 = field(t + h / 2, clip(q + h / 2 * s1.qdot), h, k)
-    s3 = field(t + h / 2, clip(q + h / 2 * s2.qdot), h, k)
-    s4 = field(t + h, clip(q + h * s3.qdot), h, k)
-    sols = (s1, s2, s3, s4)
-    q_next = q + h / 6 * (s1.qdot + 2 * s2.qdot + 2 * s3.qdot + s4.qdot)
+    k1 = rate(t, q, h, k)
+    k2 = rate(t + h / 2, clip(q + h / 2 * k1), h, k)
+    k3 = rate(t + h / 2, clip(q + h / 2 * k2), h, k)
+    k4 = rate(t + h, clip(q + h * k3), h, k)
+    q_next: np.ndarray = q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     if box is not None and ((q_next < box[0]).any() or (q_next > box[1]).any()):
-        q_next = euler(q, h, s1.qdot)
-    dev = max(s.deviation for s in sols)
-    n_act = max(s.n_active for s in sols)
-    return q_next, s1.qdot, dev, n_act, sum(s.solve_time for s in sols)
+        q_next = euler(q, h, k1)
+    return q_next
+
+
+#: Field evaluations per step of the integrators whose checks are deferred.
+STAGES: dict[Callable[..., np.ndarray], int] = {_euler_step: 1, _rk4_step: 4}
+
+
+def _diag(qdot: np.ndarray, dev: np.ndarray, n_act: np.ndarray, st: np.ndarray) -> Diag:
+    """A step's diagnostics from its evaluations' rows: the first evaluation's θ̇ (at θ_k), the
+    largest deviation and number of active joints, the total solve time."""
+    return qdot[0], float(np.max(dev)), int(np.max(n_act)), float(np.sum(st))
 
 
 def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
-                     box: Box, step: Callable[..., StepResult],
+                     box: Box, step: Callable[..., np.ndarray],
                      progress: Callable[[float], None] | None = None
                      ) -> tuple[list[np.ndarray], list[Diag], QprrError | None]:
-    """Fixed-step integration over the sample times; stops at the first failure."""
+    """Fixed-step integration over the sample times; stops at the first failure.
+
+    Every evaluation is solved at once and cross-checked with the others of its block
+    (:class:`~qprr.deferred.DeferredChecks`); a step with an evaluation that fails its check,
+    or that raises, is taken up again from θ_k with each evaluation checked at once
+    (:meth:`RateField.__call__`), so that the result — fallbacks, warnings, errors — is that of
+    checking every evaluation when it is made."""
     qs = [q0]
-    diags: list[Diag] = []
+    diags: list[Diag | None] = []  # None: the step's rows wait for their check
+    deferred = field.deferred()
+    stages = STAGES.get(step)  # None (rk45): every evaluation checked at once
     every = max(1, (len(t) - 1) // 100)
-    for k in range(len(t) - 1):
-        if progress is not None and k % every == 0:
-            progress(k / (len(t) - 1))
-        try:
-            q_next, qdot, dev, n_act, st = step(field, k, t[k], qs[-1], t[k + 1] - t[k], box)
-        except QprrError as err:
-            return qs, diags, err
-        diags.append((qdot, dev, n_act, st))
-        qs.append(q_next)
+    redo = -1  # the step taken up again with its evaluations checked at once
+    checked: list[Solution] = []
+
+    def checked_rate(tt: float, x: np.ndarray, hh: float, kk: int) -> np.ndarray:
+        sol = field(tt, x, hh, kk)
+        checked.append(sol)
+        return sol.qdot
+
+    def deferred_rate(tt: float, x: np.ndarray, hh: float, kk: int) -> np.ndarray:
+        return field.rate(tt, x, hh, kk, deferred)
+
+    def settle(limit: int) -> int | None:
+        """Check the waiting rows and fill the diagnostics of their steps before ``limit``;
+        the first failing step, if any."""
+        sols, tags, bad = deferred.flush()
+        keep = tags < (limit if bad is None else min(bad, limit))  # (a failing step's
+        tags = tags[keep]  # rows before its failing row go too)
+        if len(tags):
+            starts = np.flatnonzero(np.r_[True, tags[1:] != tags[:-1]])
+            ends = np.r_[starts[1:], len(tags)]
+            n_active = sols.n_active
+            for i0, i1 in zip(starts, ends, strict=True):
+                diags[int(tags[i0])] = _diag(sols.qdot[i0:i1], sols.deviation[i0:i1],
+                                             n_active[i0:i1], sols.solve_time[i0:i1])
+        return bad
+
+    k = 0
+    while True:
+        failure: QprrError | None = None
+        while k < len(t) - 1:
+            if progress is not None and k % every == 0:
+                progress(k / (len(t) - 1))
+            if stages is not None and not deferred.room(stages):
+                bad = settle(k)
+                if bad is not None:
+                    break
+            h = t[k + 1] - t[k]
+            try:
+                if k == redo or stages is None:
+                    checked.clear()
+                    q_next = step(checked_rate, k, t[k], qs[-1], h, box)
+                    diags.append(_diag(np.array([s.qdot for s in checked]),
+                                       np.array([s.deviation for s in checked]),
+                                       np.array([s.n_active for s in checked]),
+                                       np.array([s.solve_time for s in checked])))
+                else:
+                    q_next = step(deferred_rate, k, t[k], qs[-1], h, box)
+                    diags.append(None)
+            except QprrError as err:
+                if k == redo or stages is None:  # checked at once: the error stands
+                    failure = err
+                    break
+                bad = k  # the earlier rows first; then step k again, checked at once
+                break
+            qs.append(q_next)
+            k += 1
+        else:
+            bad = None
+        if failure is None:
+            first_bad = settle(k)
+            bad = first_bad if bad is None or (first_bad is not None and first_bad < bad) \
+                else bad
+        if failure is not None or bad is None:
+            break
+        del qs[bad + 1:]
+        del diags[bad:]
+        k = redo = bad
+    done = [d for d in diags if d is not None]
+    if failure is not None:
+        return qs, done, failure
     try:  # the rate at the last sample, for the spline's end condition
         s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1)
-        diags.append((s.qdot, s.deviation, s.n_active, s.solve_time))
+        done.append((s.qdot, s.deviation, s.n_active, s.solve_time))
     except QprrError as err:
-        return qs, diags, err
-    return qs, diags, None
+        return qs, done, err
+    return qs, done, None
 
 
-def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
-               box: Box, rtol: float = 1e-8, atol: float = 1e-10) -> StepResult:
+def _rk45_step(rate: Rate, k: int, t: float, q: np.ndarray, h: float,
+               box: Box, rtol: float = 1e-8, atol: float = 1e-10) -> np.ndarray:
     """Adaptive Dormand–Prince RK45 (``solve_ivp``, the analogue of MATLAB's ode45) over one
     sample interval [t_k, t_k + h].
 
@@ -214,24 +290,16 @@ def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
     a barrier under which the exact flow never reaches a limit; the result is clipped against
     the integrator's round-off.
     """
-    stats: dict[str, Any] = {"dev": 0.0, "n_act": 0, "time": 0.0}
-    first: list[Solution] = []
     failure: list[QprrError] = []
 
     def rhs(tt: float, x: np.ndarray) -> np.ndarray:
         if box is not None:
             x = np.clip(x, box[0], box[1])
         try:
-            s = field(tt, x, h, k)
+            return rate(tt, x, h, k)
         except QprrError as err:
             failure.append(err)
             raise
-        if not first:
-            first.append(s)
-        stats["dev"] = max(stats["dev"], s.deviation)
-        stats["n_act"] = max(stats["n_act"], s.n_active)
-        stats["time"] += s.solve_time
-        return s.qdot
 
     from scipy.integrate import solve_ivp  # (rk45 only: not with import qprr)
 
@@ -244,7 +312,7 @@ def _rk45_step(field: RateField, k: int, t: float, q: np.ndarray, h: float,
     q_next = res.y[:, -1]
     if box is not None:
         q_next = np.clip(q_next, box[0], box[1])
-    return q_next, first[0].qdot, stats["dev"], stats["n_act"], stats["time"]
+    return cast(np.ndarray, q_next)
 
 
 def _node_rates(field: RateField, ref: Reference, qs: list[np.ndarray],

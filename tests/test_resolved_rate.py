@@ -426,3 +426,29 @@ def test_q0_off_the_path_start_warns_or_is_refused() -> None:
         qprr.resolved_rate(r, path, off, qprr.Damped(rho=0.01), dt=0.05)
     with pytest.raises(qprr.QprrError, match="q0"):
         qprr.resolved_rate(r, path, off, qprr.Damped(rho=0.01), dt=0.05, strict=True)
+
+
+# -- checks deferred over a block of evaluations ---------------------------------------------
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_a_wrong_answer_mid_block_is_caught_and_the_run_taken_up_again(
+        panda: qprr.Robot, integrator: str) -> None:
+    """The checks of a run are made a block at a time (qprr.deferred): a QP answer that is
+    wrong by 1e-3 rad/s at evaluation 37 (real DAQP answers, one shifted) is caught by its
+    check at the end of the block, the run is taken up again from that step with its
+    evaluations checked at once, and the result is the clean run's; with the cross-check off
+    the wrong answer is kept (so the check, not luck, made the difference)."""
+    from kernel_helpers import Perturbing
+
+    path = rotating_line(panda, duration=1.0)
+    kw = dict(dt=0.01, integrator=integrator, gain=5.0)
+    clean = qprr.resolved_rate(panda, path, PANDA_Q0, qprr.Damped(rho=0.05), **kw)
+    mended = qprr.resolved_rate(panda, path, PANDA_Q0, qprr.Damped(rho=0.05),
+                                solver=Perturbing(bad=37), **kw)
+    np.testing.assert_allclose(mended.q, clean.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(mended.qdot, clean.qdot, rtol=0, atol=1e-12)
+    assert np.all(mended.deviation <= 1e-9)
+    kept = qprr.resolved_rate(panda, path, PANDA_Q0, qprr.Damped(rho=0.05),
+                              solver=Perturbing(bad=37), cross_check="off", **kw)
+    assert np.abs(kept.q[-1] - clean.q[-1]).max() > 1e-6
