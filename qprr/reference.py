@@ -20,7 +20,7 @@ from qprr.backends import Backend
 from qprr.constraints import Constraint
 from qprr.deferred import DeferredChecks
 from qprr.errors import InputError
-from qprr.lie import inverse, log, pose_error
+from qprr.lie import inverse, inverse_batch, log, log_batch, rotation_angles
 from qprr.limits import JointLimits
 from qprr.robot import Robot
 from qprr.solution import Solution
@@ -119,6 +119,13 @@ def _error_twist(g: np.ndarray, g_des: np.ndarray, frame: str) -> np.ndarray:
     return log(g_des @ inverse(g))
 
 
+def error_twists(g: np.ndarray, g_des: np.ndarray, frame: str) -> np.ndarray:
+    """:func:`_error_twist` of K pose pairs (K×4×4 each → K×6), vectorised."""
+    if frame == "body":
+        return log_batch(inverse_batch(g) @ g_des)
+    return log_batch(g_des @ inverse_batch(g))
+
+
 class RateField:
     """θ̇ = f(t, θ) = J^†(θ)(ξ(t) + K·e(θ, t)), one checked QP per evaluation (through a
     :class:`~qprr.stepper.Stepper`, which keeps the solver model and Jacobian buffer)."""
@@ -186,22 +193,22 @@ def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray],
     t = ref.t[:N]
     poses = np.empty((N, 4, 4))
     desired = np.array(ref.poses[:N], dtype=np.float64).reshape(N, 4, 4)  # g*(t_k) as sampled
-    pos_err = np.empty(N)
-    rot_err = np.empty(N)
-    sigma = np.empty(N)
-    manip = np.empty(N)
+    Js = np.empty((N, 6, n))
     for k in range(N):
-        g, J = robot.fk_jacobian(q[k], frame)
-        poses[k] = g
-        pos_err[k], rot_err[k] = pose_error(g, desired[k])
-        s = np.linalg.svd(J, compute_uv=False)
-        sigma[k] = s[-1]
-        # Yoshikawa manipulability √det(JJᵀ) = ∏σ_i (√det(JᵀJ) for a tall J) (L&P §5.4).
-        manip[k] = float(np.prod(s))
+        robot.jacobian_into(q[k], Js[k], frame)
+        poses[k] = robot.last_pose()
+    # the errors of pose_error: ‖p − p*‖ and the angle of RᵀR*, all samples at once
+    pos_err = np.linalg.norm(poses[:, :3, 3] - desired[:, :3, 3], axis=1)
+    rot_err = rotation_angles(np.swapaxes(poses[:, :3, :3], 1, 2) @ desired[:, :3, :3])
+    s = np.linalg.svd(Js, compute_uv=False) if N else np.zeros((0, min(6, n)))
+    sigma = s[:, -1] if N else np.empty(0)
+    # Yoshikawa manipulability √det(JJᵀ) = ∏σ_i (√det(JᵀJ) for a tall J) (L&P §5.4).
+    manip = np.prod(s, axis=1)
     return JointTrajectory(t=t, q=q, qdot=qdot, joint_names=list(robot.joint_names), pose=poses,
                            pose_desired=desired, position_error=pos_err, rotation_error=rot_err,
                            sigma_min=sigma, manipulability=manip, deviation=dev, n_active=n_act,
                            solve_time=st, method=method)
 
 
-__all__ = ["RateField", "Reference", "assemble_trajectory", "motion_reference", "node_twists"]
+__all__ = ["RateField", "Reference", "assemble_trajectory", "error_twists", "motion_reference",
+           "node_twists"]

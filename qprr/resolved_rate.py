@@ -25,7 +25,13 @@ from qprr.errors import QprrError, SolverError
 from qprr.initial import initial_configuration
 from qprr.kernel import as_constraints, euler
 from qprr.limits import JointLimits
-from qprr.reference import RateField, Reference, assemble_trajectory, motion_reference
+from qprr.reference import (
+    RateField,
+    Reference,
+    assemble_trajectory,
+    error_twists,
+    motion_reference,
+)
 from qprr.robot import Robot
 from qprr.solution import Solution
 from qprr.trajectory import JointTrajectory
@@ -325,9 +331,10 @@ def _node_rates(field: RateField, ref: Reference, qs: list[np.ndarray],
     steps = np.diff(t)
     h = np.append(steps, steps[-1])[:K]
     assert ref.node_twists is not None  # called only when the reference has node twists
-    xi = np.array([field.twist(t[k], min(k, len(t) - 2),
-                               field.robot.fk(qk) if field.gain else None, ref.node_twists[k])
-                   for k, qk in enumerate(qs)])
+    xi = np.array(ref.node_twists[:K], dtype=np.float64)
+    if field.gain:  # ξ(t_k) + K·e(θ_k, t_k), all samples at once (RateField.twist's term)
+        xi += field.gain * error_twists(field.robot.fk(np.array(qs)).reshape(K, 4, 4),
+                                        ref.poses[:K], field.frame)
     error: QprrError | None
     try:
         sols = field.stepper.rates_at(np.array(qs), xi, h)
