@@ -74,8 +74,10 @@ class Check:
 
     def failed(self) -> np.ndarray:
         """Indices of the rows that fail (deviation beyond tolerance, or a problem)."""
-        flagged = np.array([bool(p) for p in self.problems], dtype=bool)
-        return np.flatnonzero((self.deviation > self.tolerance) | flagged)
+        over = self.deviation > self.tolerance
+        if any(self.problems):
+            over |= np.array([bool(p) for p in self.problems], dtype=bool)
+        return np.flatnonzero(over)
 
     def error(self, k: int, solver: str, J: np.ndarray) -> QprrError:
         """The error of row k (whose Jacobian is J): SingularJacobianError when its closed

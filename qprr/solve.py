@@ -9,6 +9,7 @@ on every call.
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
@@ -53,6 +54,26 @@ def check_tolerance(tolerance: Any) -> float | None:
     if tolerance is None:
         return None
     return check_scalar(tolerance, "tolerance", low=0.0, low_open=True, high=1.0)
+
+
+_SHARED = threading.local()
+
+
+def shared_backend(solver: str | Backend | None) -> Backend:
+    """The backend :func:`solve` uses for ``solver``: a Backend as is; for a name (or None),
+    one native backend per name and thread, kept between calls (:func:`qprr.backends.resolve`
+    builds it once), so that a loop of solves updates one native model instead of setting a
+    new one up per call. The kept model is only a speed-up: a call it fails is retried on a
+    fresh one (:class:`~qprr.backends.FastBackend`)."""
+    if isinstance(solver, Backend):
+        return solver
+    cache: dict[str | None, Backend] | None = getattr(_SHARED, "backends", None)
+    if cache is None:
+        cache = _SHARED.backends = {}
+    found = cache.get(solver)
+    if found is None:
+        found = cache[solver] = resolve(solver)
+    return found
 
 
 def solve(
@@ -117,7 +138,7 @@ def solve(
     constraints = as_constraints(limits, n)
     variant.validate(J)
     check_preserve_direction(preserve_direction, variant, J.shape)
-    kernel = Kernel(variant, constraints, resolve(solver), n, cross_check=cross_check,
+    kernel = Kernel(variant, constraints, shared_backend(solver), n, cross_check=cross_check,
                     tolerance=tolerance, fallback=bool(fallback),
                     preserve_direction=preserve_direction)
     lb, ub = kernel.box(q, dt)
@@ -146,5 +167,13 @@ def cross_check_batch(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.nda
     return c.closed, c.deviation, c.tolerance, c.problems, c.active
 
 
-__all__ = ["Solution", "check_jacobian", "check_tolerance", "check_variant", "checked_solve",
-           "cross_check_batch", "solve"]
+__all__ = [
+    "Solution",
+    "check_jacobian",
+    "check_tolerance",
+    "check_variant",
+    "checked_solve",
+    "cross_check_batch",
+    "shared_backend",
+    "solve",
+]
