@@ -79,6 +79,7 @@ nav:
       - qprr.kernel: api/kernel.md
       - qprr.direction: api/direction.md
       - qprr.cross_check: api/cross_check.md
+      - qprr.deferred: api/deferred.md
       - qprr.solution: api/solution.md
       - qprr.solve: api/solve.md
       - qprr.stepper: api/stepper.md
