@@ -20,7 +20,7 @@ from qprr.backends import Backend
 from qprr.constraints import Constraint
 from qprr.deferred import DeferredChecks
 from qprr.errors import InputError
-from qprr.lie import inverse, inverse_batch, log, log_batch, rotation_angles
+from qprr.lie import inverse, log, rotation_angles
 from qprr.limits import JointLimits
 from qprr.robot import Robot
 from qprr.solution import Solution
@@ -119,13 +119,6 @@ def _error_twist(g: np.ndarray, g_des: np.ndarray, frame: str) -> np.ndarray:
     return log(g_des @ inverse(g))
 
 
-def error_twists(g: np.ndarray, g_des: np.ndarray, frame: str) -> np.ndarray:
-    """:func:`_error_twist` of K pose pairs (K×4×4 each → K×6), vectorised."""
-    if frame == "body":
-        return log_batch(inverse_batch(g) @ g_des)
-    return log_batch(g_des @ inverse_batch(g))
-
-
 class RateField:
     """θ̇ = f(t, θ) = J^†(θ)(ξ(t) + K·e(θ, t)), one checked QP per evaluation (through a
     :class:`~qprr.stepper.Stepper`, which keeps the solver model and Jacobian buffer)."""
@@ -156,17 +149,21 @@ class RateField:
         """A block of rows for :meth:`rate`, :data:`~qprr.stepper.CHECK_CHUNK` rows long."""
         return DeferredChecks(self.stepper.kernel, 6, self.robot.n, CHECK_CHUNK)
 
-    def rate(self, t: float, q: np.ndarray, dt: float, k: int,
-             deferred: DeferredChecks) -> np.ndarray:
+    def rate(self, t: float, q: np.ndarray, dt: float, k: int, deferred: DeferredChecks,
+             node: np.ndarray | None = None) -> np.ndarray:
         """θ̇ at time t in segment k, configuration q, step dt: the evaluation of
-        :meth:`__call__` with its cross-check deferred to ``deferred``'s next flush."""
+        :meth:`__call__` with its cross-check deferred to ``deferred``'s next flush. With a
+        ``node`` twist, the rate with that twist (and the same J, box and closed-loop term) is
+        solved first, into the row before this one."""
         stepper = self.stepper
         q = stepper._check_q(q)
         J = stepper.jacobian(q)
-        xi = stepper._check_twist(self.twist(t, k, stepper.pose() if self.gain else None))
+        g = stepper.pose() if self.gain else None
         if stepper._validate_each_call:
             stepper.variant.validate(J)
-        return deferred.solve(J, xi, q, dt, k)
+        if node is not None:
+            deferred.solve(J, stepper._check_twist(self.twist(t, k, g, node)), q, dt, k)
+        return deferred.solve(J, stepper._check_twist(self.twist(t, k, g)), q, dt, k)
 
     def __call__(self, t: float, q: np.ndarray, dt: float, k: int,
                  xi: np.ndarray | None = None) -> Solution:
@@ -210,5 +207,4 @@ def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray],
                            solve_time=st, method=method)
 
 
-__all__ = ["RateField", "Reference", "assemble_trajectory", "error_twists", "motion_reference",
-           "node_twists"]
+__all__ = ["RateField", "Reference", "assemble_trajectory", "motion_reference", "node_twists"]

@@ -27,9 +27,7 @@ from qprr.kernel import as_constraints, euler
 from qprr.limits import JointLimits
 from qprr.reference import (
     RateField,
-    Reference,
     assemble_trajectory,
-    error_twists,
     motion_reference,
 )
 from qprr.robot import Robot
@@ -137,8 +135,6 @@ def resolved_rate(
     else:
         step = {"euler": _euler_step, "rk4": _rk4_step}[integrator]
     qs, sols, error = _integrate_fixed(field, ref.t, q0, box, step, progress)
-    if error is None and ref.node_twists is not None:
-        error = _node_rates(field, ref, qs, sols)
     traj = assemble_trajectory(robot, ref, qs, sols, frame, method)
     if error is not None:
         error.partial = traj
@@ -202,7 +198,14 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
     (:class:`~qprr.deferred.DeferredChecks`); a step with an evaluation that fails its check,
     or that raises, is taken up again from θ_k with each evaluation checked at once
     (:meth:`RateField.__call__`), so that the result — fallbacks, warnings, errors — is that of
-    checking every evaluation when it is made."""
+    checking every evaluation when it is made.
+
+    With node twists (``ref.node_twists``) the rate of sample k is J^†(θ_k) ξ(t_k) with the
+    node twist, solved with the step's first evaluation (the same θ_k, Jacobian, box and
+    closed-loop term; the integration itself uses the segment twists): its row comes first
+    among the step's, so that it is the sample's θ̇ and its check counts in the sample's."""
+    nodes = field.ref.node_twists
+    first = [False]  # the next evaluation is the step's first, at (t_k, θ_k)
     qs = [q0]
     diags: list[Diag | None] = []  # None: the step's rows wait for their check
     deferred = field.deferred()
@@ -212,12 +215,17 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
     checked: list[Solution] = []
 
     def checked_rate(tt: float, x: np.ndarray, hh: float, kk: int) -> np.ndarray:
+        if first[0] and nodes is not None:
+            checked.append(field(tt, x, hh, kk, nodes[kk]))
+        first[0] = False
         sol = field(tt, x, hh, kk)
         checked.append(sol)
         return sol.qdot
 
     def deferred_rate(tt: float, x: np.ndarray, hh: float, kk: int) -> np.ndarray:
-        return field.rate(tt, x, hh, kk, deferred)
+        node = nodes[kk] if first[0] and nodes is not None else None
+        first[0] = False
+        return field.rate(tt, x, hh, kk, deferred, node)
 
     def settle(limit: int) -> int | None:
         """Check the waiting rows and fill the diagnostics of their steps before ``limit``;
@@ -240,11 +248,12 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
         while k < len(t) - 1:
             if progress is not None and k % every == 0:
                 progress(k / (len(t) - 1))
-            if stages is not None and not deferred.room(stages):
+            if stages is not None and not deferred.room(stages + (nodes is not None)):
                 bad = settle(k)
                 if bad is not None:
                     break
             h = t[k + 1] - t[k]
+            first[0] = True
             try:
                 if k == redo or stages is None:
                     checked.clear()
@@ -279,7 +288,8 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
     if failure is not None:
         return qs, done, failure
     try:  # the rate at the last sample, for the spline's end condition
-        s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1)
+        s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1,
+                  None if nodes is None else nodes[len(t) - 1])
         done.append((s.qdot, s.deviation, s.n_active, s.solve_time))
     except QprrError as err:
         return qs, done, err
@@ -319,35 +329,6 @@ def _rk45_step(rate: Rate, k: int, t: float, q: np.ndarray, h: float,
     if box is not None:
         q_next = np.clip(q_next, box[0], box[1])
     return cast(np.ndarray, q_next)
-
-
-def _node_rates(field: RateField, ref: Reference, qs: list[np.ndarray],
-                diags: list[Diag]) -> QprrError | None:
-    """Replace each sample's rate by J^†(θ_k) ξ(t_k) with the node twist, in one batch after
-    the loop (:meth:`~qprr.stepper.Stepper.rates_at`, the cross-checks done together); the
-    integration itself used the segment twists."""
-    t = ref.t
-    K = len(qs)
-    steps = np.diff(t)
-    h = np.append(steps, steps[-1])[:K]
-    assert ref.node_twists is not None  # called only when the reference has node twists
-    xi = np.array(ref.node_twists[:K], dtype=np.float64)
-    if field.gain:  # ξ(t_k) + K·e(θ_k, t_k), all samples at once (RateField.twist's term)
-        xi += field.gain * error_twists(field.robot.fk(np.array(qs)).reshape(K, 4, 4),
-                                        ref.poses[:K], field.frame)
-    error: QprrError | None
-    try:
-        sols = field.stepper.rates_at(np.array(qs), xi, h)
-    except QprrError as err:
-        sols, error = err.partial, err
-    else:
-        error = None
-    n_active = sols.n_active
-    for k in range(len(sols)):
-        _, dev, n_act, st = diags[k]
-        diags[k] = (sols.qdot[k], max(dev, float(sols.deviation[k])),
-                    max(n_act, int(n_active[k])), st + float(sols.solve_time[k]))
-    return error
 
 
 __all__ = ["resolved_rate"]

@@ -70,28 +70,34 @@ class DaqpBackend(FastBackend):
 
     def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
                 lb: np.ndarray | None, ub: np.ndarray | None) -> None:
-        self._fill(P, q, A, b, lb, ub)
-        self._push()
+        self._push(self._fill(P, q, A, b, lb, ub))
 
     def _fill(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
-              lb: np.ndarray | None, ub: np.ndarray | None) -> None:
-        """Copy a problem of the kept structure into the buffers the model reads."""
-        self._H[...] = P
+              lb: np.ndarray | None, ub: np.ndarray | None) -> bool:
+        """Copy a problem of the kept structure into the buffers the model reads; whether H
+        changed (the same H twice in a row, as a sample's node rate and its step share, keeps
+        DAQP's factor of it)."""
+        new_H = not np.array_equal(self._H, P)
+        if new_H:
+            self._H[...] = P
         self._f[...] = q
         self._fill_bounds(b, lb, ub)
         if A is not None:
             self._A[...] = A
+        return new_H
 
-    def _push(self) -> None:
-        """Update the kept model from its buffers (DAQP refactors H); SolverError on failure."""
+    def _push(self, new_H: bool = True) -> None:
+        """Update the kept model from its buffers (DAQP refactors H when it is passed);
+        SolverError on failure."""
+        H = self._H if new_H else None
         if len(self._A):
-            exitflag = self._model.update(H=self._H, f=self._f, A=self._A, bupper=self._bu,
+            exitflag = self._model.update(H=H, f=self._f, A=self._A, bupper=self._bu,
                                           blower=self._bl)
         elif self._ms:
-            exitflag = self._model.update(H=self._H, f=self._f, bupper=self._bu,
+            exitflag = self._model.update(H=H, f=self._f, bupper=self._bu,
                                           blower=self._bl)
         else:  # no constraint: daqp's update indexes bupper[0] when given empty bounds
-            exitflag = self._model.update(H=self._H, f=self._f)
+            exitflag = self._model.update(H=H, f=self._f)
         if exitflag is not None and exitflag < 0:
             raise SolverError(self.name, f"update failed (exitflag {exitflag}: "
                                          f"{_DAQP_EXITFLAGS.get(exitflag, 'unknown')})")
