@@ -139,7 +139,8 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
             deviation[k] = float(np.abs(J[k] @ (x[k] - closed[k])).max())  # compare Jθ̇ there
             scale[k] = float(np.abs(J[k] @ closed[k]).max())
             atol[k] = ATOL * xi_max[k] if floor else 0.0
-    deviation[[p == SINGULAR for p in problems]] = np.inf
+    if SINGULAR in problems:
+        deviation[[p == SINGULAR for p in problems]] = np.inf
     tolerance = tol * scale + atol
     if floor and (deviation > tolerance).any():
         for row in np.flatnonzero(deviation > tolerance):

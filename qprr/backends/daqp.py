@@ -77,7 +77,7 @@ class DaqpBackend(FastBackend):
         """Copy a problem of the kept structure into the buffers the model reads; whether H
         changed (the same H twice in a row, as a sample's node rate and its step share, keeps
         DAQP's factor of it)."""
-        new_H = not np.array_equal(self._H, P)
+        new_H = self._H[0, 0] != P[0, 0] or not np.array_equal(self._H, P)  # (one float first)
         if new_H:
             self._H[...] = P
         self._f[...] = q
