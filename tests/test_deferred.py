@@ -1,0 +1,68 @@
+"""qprr.deferred: rows solved at once through the kernel and checked a block at a time give
+the answers and checks of the kernel's one-problem path, and name the first row that fails."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from kernel_helpers import Perturbing
+
+import qprr
+from qprr.backends import DaqpBackend
+from qprr.deferred import DeferredChecks
+from qprr.kernel import Kernel, as_constraints
+
+RHO, DT = 0.05, 0.01
+
+
+@pytest.fixture(scope="module")
+def rows():
+    """Panda Jacobians along a short joint motion, twists, the configurations, the limits."""
+    robot = qprr.Robot.load("panda")
+    rng = np.random.default_rng(7)
+    q = robot.home + 0.05 * np.cumsum(rng.normal(size=(12, robot.n)), axis=0)
+    q = np.clip(q, robot.q_min + 0.05, robot.q_max - 0.05)
+    J = np.array([robot.jacobian(qk) for qk in q])
+    xi = 0.4 * rng.normal(size=(len(q), 6))
+    return robot, J, xi, q, qprr.JointLimits.from_robot(robot)
+
+
+def _kernel(limits, solver, n):
+    return Kernel(qprr.Damped(rho=RHO), as_constraints(limits, n), solver, n)
+
+
+def test_deferred_rows_are_the_kernels_checked_answers(rows) -> None:
+    robot, J, xi, q, limits = rows
+    deferred = DeferredChecks(_kernel(limits, DaqpBackend(), robot.n), 6, robot.n, size=len(q))
+    X = np.array([deferred.solve(J[k], xi[k], q[k], DT, k) for k in range(len(q))])
+    assert not deferred.room(1)
+    sols, tags, failing = deferred.flush()
+    assert failing is None and deferred.room(len(q))
+    np.testing.assert_array_equal(tags, np.arange(len(q)))
+    one = _kernel(limits, DaqpBackend(), robot.n)
+    for k in range(len(q)):
+        ref = one.solve_checked(J[k], xi[k], *one.box(q[k], DT))
+        np.testing.assert_allclose(sols.qdot[k], ref.qdot, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(X[k], sols.qdot[k], rtol=0, atol=0)
+        assert sols.deviation[k] <= sols.tolerance[k]
+        assert sols.n_active[k] == ref.n_active
+        # the row's box is the limits' own checked bounds at (q_k, Δt)
+        lb, ub = limits.bounds(q[k], DT)
+        np.testing.assert_allclose(sols.lb[k], lb, rtol=0, atol=0)
+        np.testing.assert_allclose(sols.ub[k], ub, rtol=0, atol=0)
+    assert np.count_nonzero(sols.n_active) > 0  # some rows have an active bound
+
+
+def test_flush_names_the_first_row_that_fails_its_check(rows) -> None:
+    """A real DAQP answer shifted by 1e-3 rad/s at row 5 (tag 50): the rows before it come
+    back checked, the tag of the failing row is returned, and the block is empty again."""
+    robot, J, xi, q, _ = rows
+    deferred = DeferredChecks(_kernel(None, Perturbing(bad=5), robot.n), 6, robot.n, size=32)
+    for k in range(len(q)):
+        deferred.solve(J[k], xi[k], q[k], DT, 10 * k)
+    sols, tags, failing = deferred.flush()
+    assert failing == 50
+    assert len(sols) == 5 and list(tags) == [0, 10, 20, 30, 40]
+    np.testing.assert_allclose(sols.qdot, [qprr.Damped(rho=RHO).closed_form(J[k], xi[k])
+                                           for k in range(5)], rtol=0, atol=1e-12)
+    assert deferred.room(32)
