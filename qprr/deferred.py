@@ -1,5 +1,8 @@
 """Answers solved now, cross-checked a block at a time: the step kernel with its check deferred.
 
+:meth:`qprr.Stepper.run`, :meth:`qprr.Stepper.rates_at` and :func:`qprr.resolved_rate`'s Euler
+and RK4 integrators all check their answers through this one block.
+
 An integrator needs each θ̇ before the next evaluation, but not its cross-check: the check of
 one answer (:func:`qprr.cross_check.cross_check`) costs as much as the solve, and K of them
 cost little more than one, since the rows without an active bound share one batched closed
@@ -7,16 +10,20 @@ form. :class:`DeferredChecks` keeps the rows of up to :data:`~qprr.stepper.CHECK
 evaluations — Jacobian, twist, box, answer — solves each at once through the kernel
 (:meth:`~qprr.kernel.Kernel.solve`, with the failure policy on a refusal) and checks them
 together (:meth:`~qprr.kernel.Kernel.check`) when the block is full or the run ends. Every
-answer is checked before it is returned to the caller of the integrator; an answer that fails
-its check makes :meth:`DeferredChecks.flush` return its step, which the integrator takes up
-again from the last checked state, with that step checked at once (the kernel's
-:meth:`~qprr.kernel.Kernel.solve_checked`: fallback, warning or error as without deferral).
+answer is checked before it is returned to the caller of the integrator. What follows a
+failing check is the caller's: :meth:`~qprr.Stepper.run` hands the failing row to the kernel's
+failure policy (:meth:`~qprr.kernel.Kernel.fall_back`) and goes on from its answer;
+``resolved_rate``, whose RK stages depend on each other, learns from
+:meth:`DeferredChecks.flush` which step failed and takes it up again from the last checked
+state with that step checked at once (the kernel's :meth:`~qprr.kernel.Kernel.solve_checked`:
+fallback, warning or error as without deferral).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from qprr.cross_check import Check
 from qprr.errors import SolverError
 from qprr.kernel import Kernel
 from qprr.solution import Solutions
@@ -38,6 +45,7 @@ class DeferredChecks:
         self.xi = np.empty((size, m))
         self.X = np.empty((size, n))
         self.T = np.empty(size)
+        self.S = np.ones(size)  # α of preserve_direction per row
         self.B = None if not kernel.constraints else np.empty((size, 2, n))  # (lb, ub) rows
         self.tags = np.empty(size, dtype=np.intp)
         self.fallback: list[str | None] = []
@@ -47,11 +55,12 @@ class DeferredChecks:
         """Is there room for ``rows`` more rows before a :meth:`flush`?"""
         return self.count + rows <= self.size
 
-    def solve(self, J: np.ndarray, xi: np.ndarray, q: np.ndarray, h: float,
+    def solve(self, J: np.ndarray, xi: np.ndarray, q: np.ndarray, h: float | None,
               tag: int) -> np.ndarray:
         """θ̇ of the variant's QP at (J, ξ) with the box of (q, h), unchecked until the next
-        :meth:`flush`; the row carries ``tag`` (the integrator's step). A refused solve gets
-        the kernel's failure policy at once (its answer is checked by the fallback)."""
+        :meth:`flush` (or :meth:`check`); the row carries ``tag`` (the integrator's step). J may
+        be the row's own buffer ``self.J[self.count]``. A refused solve gets the
+        kernel's failure policy at once (its answer is checked by the fallback)."""
         i = self.count
         self.J[i] = J
         self.xi[i] = xi
@@ -60,31 +69,42 @@ class DeferredChecks:
         try:
             result = kernel.solve(self.J[i], self.xi[i], lb, ub)
             x, t, why = result.x, result.solve_time, None
+            alpha = result.extras.get("scale", 1.0)
         except SolverError as err:
             sol = kernel.fall_back(self.J[i], self.xi[i], lb, ub, err)
-            x, t, why = sol.qdot, sol.solve_time, sol.fallback
-        self.X[i], self.T[i], self.tags[i] = x, t, tag
+            x, t, why, alpha = sol.qdot, sol.solve_time, sol.fallback, sol.scale
+        self.X[i], self.T[i], self.S[i], self.tags[i] = x, t, alpha, tag
         self.fallback.append(why)
         self.count = i + 1
         out: np.ndarray = self.X[i].copy()
         return out
 
+    def check(self) -> tuple[Solutions, Check | None]:
+        """The waiting rows as :class:`Solutions`, cross-checked together by the kernel
+        (:meth:`~qprr.kernel.Kernel.check`; the Check is None with policy "off"). The rows stay
+        until :meth:`clear`."""
+        c = self.count
+        LB, UB = (None, None) if self.B is None else (self.B[:c, 0].copy(), self.B[:c, 1].copy())
+        fallback = tuple(self.fallback) if any(self.fallback) else None
+        return self.kernel.check(self.J[:c], self.xi[:c], self.X[:c].copy(), LB, UB,
+                                 self.T[:c].copy(), fallback=fallback, scale=self.S[:c].copy())
+
+    def clear(self) -> None:
+        """Empty the block."""
+        self.count = 0
+        self.fallback = []
+
     def flush(self) -> tuple[Solutions, np.ndarray, int | None]:
-        """Cross-check the waiting rows and empty the block.
+        """Cross-check the waiting rows (:meth:`check`) and empty the block.
 
         Returns:
             ``(solutions, tags, failing)``: the checked rows before the first one that fails its
             check, their tags, and that row's tag (None when every row passed; with policy
             "off" every row passes).
         """
-        c = self.count
-        LB, UB = (None, None) if self.B is None else (self.B[:c, 0].copy(), self.B[:c, 1].copy())
-        fallback = tuple(self.fallback) if any(self.fallback) else None
-        sols, chk = self.kernel.check(self.J[:c], self.xi[:c], self.X[:c].copy(), LB, UB,
-                                      self.T[:c].copy(), fallback=fallback)
-        tags = self.tags[:c].copy()
-        self.count = 0
-        self.fallback = []
+        sols, chk = self.check()
+        tags = self.tags[:self.count].copy()
+        self.clear()
         bad = None if chk is None else chk.failed()
         if bad is None or not bad.size:
             return sols, tags, None

@@ -27,8 +27,9 @@ import numpy as np
 
 from qprr.backends import Backend, resolve
 from qprr.cross_check import Check, report
+from qprr.deferred import DeferredChecks
 from qprr.direction import check_preserve_direction
-from qprr.errors import CrossCheckError, InputError, QprrError, SolverError
+from qprr.errors import CrossCheckError, InputError, QprrError
 from qprr.kernel import Kernel, as_constraints, euler
 from qprr.robot import Robot
 from qprr.solution import Solution, Solutions
@@ -248,11 +249,8 @@ class Stepper:
         K, n = len(xi), self.robot.n
         kernel, robot, frame = self.kernel, self.robot, self.frame
         X = np.empty((K, n))
-        T = np.empty(K)
-        S = np.ones(K)  # α of preserve_direction per row
-        B = None if not kernel.constraints else np.empty((K, 2, n))  # rows (lb, ub) per step
         Q = np.empty((K + 1, n)) if chained else q
-        Js = np.empty((min(K, CHECK_CHUNK), 6, n))
+        rows = DeferredChecks(kernel, 6, n, max(1, min(K, CHECK_CHUNK)))
         if chained:
             Q[0] = q
         steps = h if isinstance(h, np.ndarray) else None  # one step per row (rates_at)
@@ -261,38 +259,25 @@ class Stepper:
         c0 = 0
         while c0 < K and failure is None:
             c1 = min(K, c0 + CHECK_CHUNK)
-            fallback: list[str | None] = [None] * (c1 - c0)
             for k in range(c0, c1):
                 qk = Q[k] if chained else q[k]
                 # h is an array exactly when steps is set
                 hk = float(steps[k]) if steps is not None else cast("float | None", h)
-                J = Js[k - c0]
+                J = rows.J[k - c0]
                 robot.jacobian_into(qk, J, frame)
                 try:
                     if self._validate_each_call:
                         self.variant.validate(J)
-                    lb, ub = kernel.box(qk, hk, None if B is None else B[k])
-                    try:
-                        result = kernel.solve(J, xi[k], lb, ub)
-                        X[k], T[k] = result.x, result.solve_time
-                        S[k] = result.extras.get("scale", 1.0)
-                    except SolverError as err:
-                        sol = kernel.fall_back(J, xi[k], lb, ub, err)
-                        X[k], T[k], fallback[k - c0] = sol.qdot, sol.solve_time, sol.fallback
-                        S[k] = sol.scale
+                    X[k] = rows.solve(J, xi[k], qk, hk, k)
                 except QprrError as err:
                     failure, c1 = err, k
                     break
                 if chained:
                     # chained: run() passes a float h (None is refused there)
                     Q[k + 1] = euler(qk, hk, X[k])  # type: ignore[arg-type]
-            rows = slice(c0, c1)
-            # (mypy cannot count the star-unpacked pair (LB, UB) of a conditional)
-            part, chk = kernel.check(Js[:c1 - c0], xi[rows], X[rows],
-                                     *((None, None) if B is None else (B[rows, 0], B[rows, 1])),
-                                     T[rows], fallback=tuple(fallback) if any(fallback) else None,
-                                     scale=S[rows])  # type: ignore[call-arg,misc]
-            c0, part, redo = self._mend(part, chk, Js, xi, B, c0, c1)
+            part, chk = rows.check()
+            c0, part, redo = self._mend(part, chk, rows, xi, c0, c1)
+            rows.clear()
             parts.append(part)
             if isinstance(redo, QprrError):
                 failure = redo
@@ -300,10 +285,7 @@ class Stepper:
                 failure = None  # (a later failure came from the steps this one discarded)
                 if chained:
                     Q[c0] = euler(Q[c0 - 1], self._h(steps, h, c0 - 1), redo)
-        # (the star-unpacked (LB, UB) again)
-        sols = Solutions.concatenate(parts) if parts else kernel.check(
-            Js[:0], xi[:0], X[:0], *((None, None) if B is None else (B[:0, 0], B[:0, 1])),
-            T[:0])[0]  # type: ignore[call-arg]
+        sols = Solutions.concatenate(parts) if parts else rows.check()[0]
         if failure is not None:
             k = len(sols)
             failure.step = k
@@ -315,9 +297,8 @@ class Stepper:
     def _h(steps: np.ndarray | None, h: Any, k: int) -> float:
         return float(steps[k]) if steps is not None else h
 
-    def _mend(self, part: Solutions, chk: Check | None, Js: np.ndarray, xi: np.ndarray,
-              B: np.ndarray | None, c0: int, c1: int
-              ) -> tuple[int, Solutions, np.ndarray | QprrError | None]:
+    def _mend(self, part: Solutions, chk: Check | None, rows: DeferredChecks, xi: np.ndarray,
+              c0: int, c1: int) -> tuple[int, Solutions, np.ndarray | QprrError | None]:
         """The rows of a checked chunk up to its first failing row, that row mended by the
         failure policy: ``(next row, rows, θ̇ of the mended row or the error or None)``. With
         policy "warn" a row the policy cannot mend is warned about and kept."""
@@ -325,12 +306,12 @@ class Stepper:
             return c1, part, None
         for i in chk.failed():
             k = c0 + int(i)
-            lb, ub = (None, None) if B is None else (B[k, 0], B[k, 1])
-            err = chk.error(int(i), part.solver, Js[i])
+            lb, ub = (None, None) if rows.B is None else (rows.B[i, 0], rows.B[i, 1])
+            err = chk.error(int(i), part.solver, rows.J[i])
             if not isinstance(err, CrossCheckError):
                 return k, part.head(int(i)), err
             try:
-                sol = self.kernel.fall_back(Js[i], xi[k], lb, ub, err)
+                sol = self.kernel.fall_back(rows.J[i], xi[k], lb, ub, err)
             except QprrError:
                 if self.cross_check == "raise":
                     return k, part.head(int(i)), err
