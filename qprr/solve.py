@@ -65,8 +65,8 @@ def shared_backend(solver: str | Backend | None) -> Backend:
     builds it once), so that a loop of solves updates one native model instead of setting a
     new one up per call. The kept model is only a speed-up: a call it fails is retried on a
     fresh one (:class:`~qprr.backends.FastBackend`)."""
-    if isinstance(solver, Backend):
-        return solver
+    if not (solver is None or isinstance(solver, str)):
+        return resolve(solver)  # a Backend as is; anything else: the SolverError it gives
     cache: dict[str | None, Backend] | None = getattr(_SHARED, "backends", None)
     if cache is None:
         cache = _SHARED.backends = {}

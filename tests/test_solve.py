@@ -487,3 +487,22 @@ def test_docs_quote_the_code():
     limits_md = (DOCS / "theory" / "limits.md").read_text()
     assert POSITION_SLACK == 1e-9 and "\\(= 10^{-9}\\)" in limits_md
     assert qprr.JointLimits(np.zeros(1), np.ones(1)).gain == 0.95 and "gain=0.95" in limits_md
+
+
+def test_solve_keeps_one_native_backend_per_name_and_refuses_other_solvers() -> None:
+    """Two solve() calls with the same solver name update one kept native model (its
+    ``updates`` count grows), and its answers stay the closed form's; a solver that is neither
+    a name nor a Backend is a typed error."""
+    from qprr.solve import shared_backend
+
+    rng = np.random.default_rng(11)
+    backend = shared_backend("daqp")
+    assert shared_backend("daqp") is backend and shared_backend(backend) is backend
+    before = backend.builds + backend.updates
+    for _ in range(3):
+        J, xi = rng.normal(size=(6, 7)), rng.normal(size=6)
+        sol = qprr.solve(J, xi, qprr.Damped(rho=0.1), solver="daqp")
+        np.testing.assert_allclose(sol.qdot, qprr.Damped(rho=0.1).closed_form(J, xi), atol=1e-12)
+    assert backend.builds + backend.updates == before + 3 and backend.updates >= 2
+    with pytest.raises(qprr.SolverError):
+        qprr.solve(np.eye(6, 7), np.ones(6), qprr.Damped(), solver=["daqp"])
