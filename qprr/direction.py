@@ -26,7 +26,6 @@ square or fat J (m ≤ n); a damped variant has no Jθ̇ = ξ to scale and is re
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linprog
 
 from qprr.errors import InfeasibleError, InputError
 from qprr.variants import Variant
@@ -86,6 +85,8 @@ def max_scale(J: np.ndarray, xi: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> 
     c[-1] = -1.0
     bounds = [(None if not np.isfinite(a) else a, None if not np.isfinite(b) else b)
               for a, b in zip(lb, ub, strict=True)] + [(0.0, 1.0)]
+    from scipy.optimize import linprog  # (on first use: not with import qprr)
+
     res = linprog(c, A_eq=np.hstack([J, -xi[:, None]]), b_eq=np.zeros(m), bounds=bounds,
                   method="highs", options={"primal_feasibility_tolerance": LP_TOLERANCE,
                                            "dual_feasibility_tolerance": LP_TOLERANCE})

@@ -203,13 +203,18 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
     With node twists (``ref.node_twists``) the rate of sample k is J^†(θ_k) ξ(t_k) with the
     node twist, solved with the step's first evaluation (the same θ_k, Jacobian, box and
     closed-loop term; the integration itself uses the segment twists): its row comes first
-    among the step's, so that it is the sample's θ̇ and its check counts in the sample's."""
-    nodes = field.ref.node_twists
+    among the step's, so that it is the sample's θ̇ and its check counts in the sample's.
+
+    A field without :meth:`RateField.deferred` (:class:`qprr.priority.PriorityField`) has
+    every evaluation checked at once, through its call."""
+    ref = getattr(field, "ref", None)
+    nodes = None if ref is None else ref.node_twists
     first = [False]  # the next evaluation is the step's first, at (t_k, θ_k)
     qs = [q0]
     diags: list[Diag | None] = []  # None: the step's rows wait for their check
-    deferred = field.deferred()
-    stages = STAGES.get(step)  # None (rk45): every evaluation checked at once
+    deferred = field.deferred() if hasattr(field, "deferred") else None
+    # None (rk45, or a field without deferral): every evaluation checked at once
+    stages = STAGES.get(step) if deferred is not None else None
     every = max(1, (len(t) - 1) // 100)
     redo = -1  # the step taken up again with its evaluations checked at once
     checked: list[Solution] = []
@@ -225,11 +230,14 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
     def deferred_rate(tt: float, x: np.ndarray, hh: float, kk: int) -> np.ndarray:
         node = nodes[kk] if first[0] and nodes is not None else None
         first[0] = False
+        assert deferred is not None  # (used only when stages is set)
         return field.rate(tt, x, hh, kk, deferred, node)
 
     def settle(limit: int) -> int | None:
         """Check the waiting rows and fill the diagnostics of their steps before ``limit``;
         the first failing step, if any."""
+        if deferred is None:
+            return None
         sols, tags, bad = deferred.flush()
         keep = tags < (limit if bad is None else min(bad, limit))  # (a failing step's
         tags = tags[keep]  # rows before its failing row go too)
@@ -248,7 +256,8 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
         while k < len(t) - 1:
             if progress is not None and k % every == 0:
                 progress(k / (len(t) - 1))
-            if stages is not None and not deferred.room(stages + (nodes is not None)):
+            if stages is not None and deferred is not None \
+                    and not deferred.room(stages + (nodes is not None)):
                 bad = settle(k)
                 if bad is not None:
                     break
@@ -288,8 +297,8 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
     if failure is not None:
         return qs, done, failure
     try:  # the rate at the last sample, for the spline's end condition
-        s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1,
-                  None if nodes is None else nodes[len(t) - 1])
+        s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1) if nodes is None else \
+            field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1, nodes[len(t) - 1])
         done.append((s.qdot, s.deviation, s.n_active, s.solve_time))
     except QprrError as err:
         return qs, done, err

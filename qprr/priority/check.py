@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from qprr.cross_check import ATOL, active_mask
 from qprr.priority.level import Level
@@ -45,6 +44,8 @@ def level_check(level: Level, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     lo = np.concatenate([np.full(n_eq, -np.inf), np.where(lo_side[idx], 0.0, -np.inf)])
     hi = np.concatenate([np.full(n_eq, np.inf), np.where(lo_side[idx], np.inf, 0.0)])
     if K.shape[1]:
+        from scipy.optimize import lsq_linear  # (on first use: not with import qprr)
+
         mult = lsq_linear(K, g, bounds=(lo, hi), method="bvls", tol=1e-14).x
         dev = float(np.abs(g - K @ mult).max())
     else:

@@ -34,7 +34,6 @@ from qprr.priority.tasks import Task
 from qprr.reference import Reference, assemble_trajectory
 from qprr.resolved_rate import (
     INTEGRATORS,
-    StepResult,
     _euler_step,
     _integrate_fixed,
     _rk4_step,
@@ -145,13 +144,14 @@ def resolved_rate_priority(
     field = PriorityField(robot, task_list, hierarchy)
     t = sample_times(duration, dt)
     ref = _reference(robot, path, q_start, t)
-    step: Callable[..., StepResult]
+    step: Callable[..., np.ndarray]  # (rate, k, t, θ_k, Δt, box) → θ_{k+1}
     if integrator == "rk45":
         step = partial(_rk45_step, rtol=rtol, atol=atol)
     else:
         step = {"euler": _euler_step, "rk4": _rk4_step}[integrator]
-    # (resolved_rate's loop types its field as a RateField; it uses only its call, which a
-    # PriorityField has, returning the .qdot/.deviation/.n_active/.solve_time it reads)
+    # (resolved_rate's loop types its field as a RateField; a field without RateField.deferred,
+    # as a PriorityField, has each evaluation checked at once through its call, returning the
+    # .qdot/.deviation/.n_active/.solve_time the loop reads)
     qs, diags, error = _integrate_fixed(field,  # type: ignore[arg-type]
                                         t, q_start, configuration_box(constraints), step)
     traj = assemble_trajectory(robot, ref, qs, diags, "body",
