@@ -273,7 +273,7 @@ def test_ik_and_compare_run_it() -> None:
     assert make("adaptive_damped", n=7, rho=0.05) == qprr.AdaptiveDamped(0.05, 0.1)
     config = CompareConfig.quick(solvers=("daqp",), variants=("adaptive_damped",),
                                  limits=("none", "tight_velocity"), levels=("accurate",),
-                                 trajectory_levels=("accurate",))
+                                 trajectory_levels=("accurate",), priority=False)
     rows = run_comparison(config)
     assert rows and {row["variant"] for row in rows} == {"adaptive_damped"}
     assert {row["record"] for row in rows} == {"qp", "trajectory"}

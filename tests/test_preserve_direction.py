@@ -205,7 +205,7 @@ def test_compare_sweeps_it() -> None:
 
     config = CompareConfig.quick(solvers=("daqp", "quadprog"), variants=("moore_penrose",),
                                  limits=("none", "tight_velocity"), levels=("accurate",),
-                                 trajectory=False)
+                                 trajectory=False, priority=False)
     rows = run_comparison(config)
     kept = [r for r in rows if r["preserve_direction"]]
     assert kept and all(r["problem"].endswith("/preserve_direction") for r in kept)
