@@ -111,8 +111,8 @@ def _series(theta: float) -> tuple[float, float, float]:
         t2 = theta * theta
         return 1.0 - t2 / 6.0 + t2 * t2 / 120.0, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (
             1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0)
-    s, c = math.sin(theta), math.cos(theta)
-    return s / theta, (1.0 - c) / theta**2, (theta - s) / theta**3
+    s, h = math.sin(theta), math.sin(0.5 * theta) / theta  # 1 − cos θ = 2 sin²(θ/2)
+    return s / theta, 2.0 * h * h, (theta - s) / theta**3
 
 
 def rotation_exp(w: np.ndarray) -> np.ndarray:
@@ -214,8 +214,9 @@ def log(g: np.ndarray) -> np.ndarray:
     if theta < 1e-3:
         t2 = theta * theta
         d = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
-    else:
-        d = (1.0 - theta * math.sin(theta) / (2.0 * (1.0 - math.cos(theta)))) / theta**2
+    else:  # θ sin θ/(2(1 − cos θ)) = (θ/2) cot(θ/2): no 1 − cos θ to lose digits in
+        h = 0.5 * theta
+        d = (1.0 - h * math.cos(h) / math.sin(h)) / theta**2
     # (I − ½[ω] + d[ω]²) p, with [ω]²p = ω(ω·p) − ‖ω‖²p
     wp = wx * px + wy * py + wz * pz
     t2 = wx * wx + wy * wy + wz * wz
@@ -229,9 +230,9 @@ def _series_batch(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     t2 = theta * theta
     small = theta < 1e-3
     safe = np.where(small, 1.0, theta)
-    s, c = np.sin(safe), np.cos(safe)
+    s, h = np.sin(safe), np.sin(0.5 * safe) / safe  # 1 − cos θ = 2 sin²(θ/2)
     a = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, s / safe)
-    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, (1.0 - c) / safe**2)
+    b = np.where(small, 0.5 - t2 / 24.0 + t2 * t2 / 720.0, 2.0 * h * h)
     cc = np.where(small, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0, (safe - s) / safe**3)
     return a, b, cc
 
@@ -281,8 +282,9 @@ def log_batch(g: np.ndarray) -> np.ndarray:
     small = theta < 1e-3
     safe = np.where(small, 1.0, theta)
     t2 = theta * theta
+    half = 0.5 * safe  # θ sin θ/(2(1 − cos θ)) = (θ/2) cot(θ/2), as in log
     d = np.where(small, 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0,
-                 (1.0 - safe * np.sin(safe) / (2.0 * (1.0 - np.cos(safe)))) / safe**2)
+                 (1.0 - half * np.cos(half) / np.sin(half)) / safe**2)
     W = skew_batch(w)
     Vinv = np.eye(3) - 0.5 * W + d[:, None, None] * (W @ W)
     out = np.empty((len(g), 6))

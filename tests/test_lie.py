@@ -146,3 +146,29 @@ def test_inverse_batch_and_inverse_invert_poses():
         np.testing.assert_allclose(gi, np.linalg.inv(g), atol=1e-14)
         np.testing.assert_array_equal(lie.inverse(g), gi)
     assert lie.log_batch(np.zeros((0, 4, 4))).shape == (0, 6)
+
+
+@pytest.mark.parametrize("theta", [1.0001e-3, 1.3e-3, 2e-3, 1e-2, 0.1, 1.0, 3.0])
+def test_exp_and_log_to_round_off_against_40_digits(theta):
+    """exp and log (scalar and batch) against mpmath's expm/logm at 40 digits, in the range
+    just above the series cutoff where 1 − cos θ would cost digits (log's v was off by 1.5e-10
+    at θ = 1.3e-3 before the half-angle forms)."""
+    import mpmath
+
+    mpmath.mp.dps = 40
+    rng = np.random.default_rng(int(theta * 1e6))
+    for _ in range(5):
+        w = rng.normal(size=3)
+        w *= theta / np.linalg.norm(w)
+        xi = np.concatenate([rng.normal(size=3), w])
+        X = np.zeros((4, 4))
+        X[:3, :3] = [[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]]
+        X[:3, 3] = xi[:3]
+        g = np.array(mpmath.expm(mpmath.matrix(X.tolist())).tolist(), dtype=float)
+        for exp in (lie.exp, lambda x: lie.exp_batch(x[None])[0]):
+            np.testing.assert_allclose(exp(xi), g, rtol=0, atol=2e-15)
+        L = mpmath.logm(mpmath.matrix(g.tolist()))  # the exact log of the rounded g
+        ref = np.array([float(L[i, j]) for i, j in ((0, 3), (1, 3), (2, 3), (2, 1), (0, 2),
+                                                     (1, 0))])
+        for log in (lie.log, lambda h: lie.log_batch(h[None])[0]):
+            np.testing.assert_allclose(log(g), ref, rtol=0, atol=4e-15)
