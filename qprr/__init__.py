@@ -54,6 +54,7 @@ from qprr.priority import (
 )
 from qprr.resolved_rate import resolved_rate
 from qprr.robot import Robot, available_models
+from qprr.secondary import Posture
 from qprr.solve import Solution, solve
 from qprr.stepper import Solutions, Stepper
 from qprr.timing import time_scaling
@@ -118,6 +119,7 @@ __all__ = [
     "Path",
     "PiecewisePath",
     "PositionTask",
+    "Posture",
     "PostureTask",
     "PrioritySolution",
     "QprrError",

@@ -116,6 +116,7 @@ def _describe(args: argparse.Namespace) -> int:
         "joint_names": r.joint_names, "held_joints": held, "home": r.home.tolist(),
         "home_source": r.home_source, "actuation": "motors" if motors else "applied",
         "torque_max": r.torque_max.tolist(), "qdot_max": r.qdot_max.tolist(),
+        "qddot_max": None if r.qddot_max is None else r.qddot_max.tolist(),
         "kp": r.kp.tolist(), "kd": r.kd.tolist(),
         "sites": [m.site(i).name for i in range(m.nsite)],
         "bodies": [m.body(i).name for i in range(1, m.nbody)],
@@ -137,6 +138,8 @@ def _describe(args: argparse.Namespace) -> int:
         ("tracking actuation", row["actuation"] + ("" if motors else " (qfrc_applied)")),
         ("torque limits", fmt(row["torque_max"])),
         ("velocity limits", fmt(row["qdot_max"])),
+        ("acceleration limits", "none (no qprr_qddot_max numeric)" if r.qddot_max is None
+         else fmt(row["qddot_max"])),
         ("default kp / kd", f"{fmt(row['kp'])} / {fmt(row['kd'])}"),
         ("sites", " ".join(row["sites"]) or "none"),
         ("bodies", " ".join(row["bodies"])),

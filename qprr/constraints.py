@@ -6,8 +6,16 @@ the backend; the cross-check then certifies the answer against it. A new constra
 subclass of :class:`Constraint` that defines :attr:`~Constraint.n` and
 :meth:`~Constraint.rate_bounds` (the equation of its bounds); it works in :func:`qprr.solve`,
 :class:`qprr.Stepper`, :func:`qprr.resolved_rate` (every integrator) and :func:`qprr.ik`
-unchanged. :class:`qprr.JointLimits` (position and velocity limits) is the shipped one; the guide
-page "Extending qprr" works a new one through.
+unchanged. :class:`qprr.JointLimits` (position, velocity and acceleration limits) is the shipped
+one; the guide page "Extending qprr" works a new one through.
+
+A constraint that bounds the change of θ̇ from one step to the next (an acceleration limit
+such as ``JointLimits(qddot_max=...)``, a jerk-free ramp, a rate filter) sets
+:attr:`Constraint.uses_qdot_prev`; the kernel then passes the previous step's rate
+``qdot_prev`` to :meth:`~Constraint.rate_bounds` (None when the caller has none: no such bound
+that step). :func:`qprr.solve` takes it as ``qdot_prev=``; :class:`qprr.Stepper`,
+:func:`qprr.resolved_rate` and :func:`qprr.waypoint_ik` carry it from step to step themselves,
+starting from ``qdot0=``.
 """
 
 from __future__ import annotations
@@ -29,10 +37,13 @@ class Constraint(ABC):
     Attributes:
         names: Joint names for error messages (None: "joint i").
         bounded: False when no bound can ever be finite (the kernel then passes no box).
+        uses_qdot_prev: True when :meth:`rate_bounds` reads ``qdot_prev`` (the kernel passes
+            it only then, so a constraint written before it existed keeps working).
     """
 
     names: Sequence[str] | None = None
     bounded: bool = True
+    uses_qdot_prev: bool = False
 
     @property
     @abstractmethod
@@ -40,18 +51,27 @@ class Constraint(ABC):
         """Number of joints."""
 
     @abstractmethod
-    def rate_bounds(self, q: np.ndarray, dt: float,
-                    out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def rate_bounds(self, q: np.ndarray, dt: float, out: np.ndarray | None = None, *,
+                    qdot_prev: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The box at a checked q (finite float64, shape (n,)) and step dt > 0: (lb, ub), as
-        the rows of ``out`` (2×n) when given. ±inf where there is no bound."""
+        the rows of ``out`` (2×n) when given. ±inf where there is no bound.
 
-    def bounds(self, q: ArrayLike | None = None,
-               dt: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`rate_bounds` after checking q and dt (both required here)."""
+        ``qdot_prev`` (finite, shape (n,), or None) is the rate of the step before, passed only
+        when :attr:`uses_qdot_prev` is set; an empty box is an
+        :class:`~qprr.errors.InfeasibleError` naming the joints."""
+
+    def bounds(self, q: ArrayLike | None = None, dt: float | None = None,
+               qdot_prev: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`rate_bounds` after checking q, dt (both required here) and qdot_prev."""
         if q is None or dt is None:
             raise InputError("q/dt", f"{type(self).__name__} needs the configuration q and the "
                                      "step dt; pass both to solve().")
-        return self.rate_bounds(check_vector(q, self.n, "q"), check_positive(dt, "dt", "s"))
+        q, dt = check_vector(q, self.n, "q"), check_positive(dt, "dt", "s")
+        if not self.uses_qdot_prev:
+            return self.rate_bounds(q, dt)
+        prev = None if qdot_prev is None else check_vector(qdot_prev, self.n, "qdot_prev",
+                                                           bounded=True)
+        return self.rate_bounds(q, dt, qdot_prev=prev)
 
     def position_limits(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The configuration box q_min ≤ θ ≤ q_max the constraint keeps (None: it keeps none);

@@ -14,6 +14,10 @@ The tolerance is relative, tol·‖θ̇_closed‖∞ + :data:`ATOL` times the pr
 differ by more, it is raised to what round-off allows, 10·ε·cond(P) relative — but never beyond
 :data:`MAX_RELATIVE` (1e-7): a problem so ill-conditioned that no backend could be verified to
 that is reported as one the check cannot decide, not accepted.
+
+A problem with a preferred rate z is checked as the problem in u = θ̇ − z it is solved as
+(:func:`qprr.secondary.shifted`), with ``offset=z``: the tolerances are then relative to the size
+of θ̇ = u + z, since ξ − Jz carries the round-off of Jz.
 """
 
 from __future__ import annotations
@@ -100,7 +104,7 @@ def active_mask(x: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None,
 
 def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
                 lb: np.ndarray | None, ub: np.ndarray | None, tol: float,
-                floor: bool = True) -> Check:
+                floor: bool = True, offset: np.ndarray | None = None) -> Check:
     """Check K answers x (K×n) of the variant's QP at J (K×m×n), ξ (K×m) with boxes lb, ub
     (K×n, or None) against the closed form (see the module docstring).
 
@@ -114,6 +118,8 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         tol: Relative tolerance (the backend's, or the one the caller chose).
         floor: Raise a failing row's tolerance to the conditioning floor (not when the caller
             chose the tolerance).
+        offset: The preferred rates z (K×n) when x, ξ and the box are those of u = θ̇ − z
+            (the module docstring); None for none.
     """
     K, n = x.shape
     problems = [""] * K
@@ -123,22 +129,29 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     if lb is not None and ub is not None:  # a box narrower than that scale sets the scale
         edges = np.maximum(np.abs(lb), np.abs(ub))
         rates = np.minimum(rates, np.where(np.isfinite(edges), edges, np.inf).max(axis=1))
+    if offset is not None and n:  # ξ − Jz is known to the round-off of Jz
+        rates = np.maximum(rates, np.abs(offset).max(axis=1))
     # ... and never above the answer's own size (a floor for answers near 0, nothing more)
-    floor_abs = ATOL * np.minimum(rates, np.abs(x).max(axis=1) if n else 0.0)
+    full = x if offset is None else x + offset  # (θ̇ = u + z with a preferred rate)
+    floor_abs = ATOL * np.minimum(rates, np.abs(full).max(axis=1) if n else 0.0)
     if lb is None or ub is None:  # no box: the variant's closed form is the reference
         closed = _closed(variant, J, xi, problems)
         active = np.zeros((K, n), dtype=bool)
     else:
-        closed, active = _certified(variant, J, xi, x, lb, ub, tol, problems, floor_abs)
+        closed, active = _certified(variant, J, xi, x, lb, ub, tol, problems, floor_abs,
+                                    offset)
     diff = np.abs(x - closed)
     deviation = diff.max(axis=1) if n else np.zeros(K)
-    scale = np.abs(closed).max(axis=1) if n else np.zeros(K)
+    scale = np.abs(closed if offset is None else closed + offset).max(axis=1) if n \
+        else np.zeros(K)
     atol = floor_abs.copy() if floor else np.zeros(K)  # a chosen tolerance is taken as is
     for k in range(K):
         if not variant.strictly_convex(J[k]):  # the minimizer is unique only in task space:
             deviation[k] = float(np.abs(J[k] @ (x[k] - closed[k])).max())  # compare Jθ̇ there
-            scale[k] = float(np.abs(J[k] @ closed[k]).max())
-            atol[k] = ATOL * xi_max[k] if floor else 0.0
+            shift = 0.0 if offset is None else offset[k]
+            scale[k] = float(np.abs(J[k] @ (closed[k] + shift)).max())
+            size = xi_max[k] if offset is None else max(xi_max[k], scale[k])
+            atol[k] = ATOL * size if floor else 0.0
     if SINGULAR in problems:
         deviation[[p == SINGULAR for p in problems]] = np.inf
     tolerance = tol * scale + atol
@@ -198,14 +211,15 @@ def _closed(variant: Variant, J: np.ndarray, xi: np.ndarray, problems: list[str]
 
 def _certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
                lb: np.ndarray, ub: np.ndarray, tol: float, problems: list[str],
-               floor_abs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+               floor_abs: np.ndarray, offset: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
     """References and certified active sets of K answers with boxes (the module docstring's
     active-set rounds). Round one takes the QP's own active sets for all rows at once; only the
     rows it does not certify go on to the next round."""
     K, n = x.shape
     # A joint counts as at a bound within a tenth of the deviation's tolerance (the KKT rounds
     # correct a joint an iterative solver left just short of its bound).
-    s = np.abs(x).max(axis=1, keepdims=True)
+    s = np.abs(x if offset is None else x + offset).max(axis=1, keepdims=True)
     s *= 0.1 * tol
     s += floor_abs[:, None]
     at_upper = x >= ub - s
@@ -233,7 +247,8 @@ def _certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         under &= free
         bad = over | under
         if act.any():
-            wrong_lo, wrong_hi = _wrong_multipliers(variant, pick(J), pick(xi), ref, lo, hi, tol)
+            wrong_lo, wrong_hi = _wrong_multipliers(variant, pick(J), pick(xi), ref, lo, hi, tol,
+                                                    None if offset is None else pick(offset))
             bad |= wrong_lo | wrong_hi
             hi, lo = hi & ~wrong_hi, lo & ~wrong_lo
         failing = bad.any(axis=1)
@@ -293,8 +308,8 @@ def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, act: np.ndarray
 
 
 def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.ndarray,
-                       at_lower: np.ndarray, at_upper: np.ndarray,
-                       tol: float) -> tuple[np.ndarray, np.ndarray]:
+                       at_lower: np.ndarray, at_upper: np.ndarray, tol: float,
+                       offset: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """KKT sign check of each row: ∇f − Aᵀλ = μ ≥ 0 at lower bounds and ≤ 0 at upper bounds."""
     active = at_lower | at_upper
     wrong_lo = np.zeros_like(active)
@@ -306,6 +321,9 @@ def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.
     scale = np.maximum(np.abs(g).max(axis=1, keepdims=True), np.abs(
         variant.gradient_batch(J[some], xi[some], np.zeros_like(ref[some]))).max(
             axis=1, keepdims=True))
+    if offset is not None:  # ... and |Pz|, the size of the terms ξ − Jz was formed from
+        scale = np.maximum(scale, np.abs(variant.gradient_batch(
+            J[some], np.zeros_like(xi[some]), offset[some])).max(axis=1, keepdims=True))
     for i, k in enumerate(some):  # Jθ̇ = ξ in the QP (fat J): its rows carry multipliers λ
         if variant.task_equality(J[k]):
             free = ~active[k]

@@ -46,6 +46,8 @@ class DeferredChecks:
         self.X = np.empty((size, n))
         self.T = np.empty(size)
         self.S = np.ones(size)  # α of preserve_direction per row
+        self.Z = np.zeros((size, n))  # the preferred rates z per row (0: none) ...
+        self.preferred = False  # ... and whether any row has one
         self.B = None if not kernel.constraints else np.empty((size, 2, n))  # (lb, ub) rows
         self.tags = np.empty(size, dtype=np.intp)
         self.fallback: list[str | None] = []
@@ -56,22 +58,28 @@ class DeferredChecks:
         return self.count + rows <= self.size
 
     def solve(self, J: np.ndarray, xi: np.ndarray, q: np.ndarray, h: float | None,
-              tag: int) -> np.ndarray:
-        """θ̇ of the variant's QP at (J, ξ) with the box of (q, h), unchecked until the next
-        :meth:`flush` (or :meth:`check`); the row carries ``tag`` (the integrator's step). J may
-        be the row's own buffer ``self.J[self.count]``. A refused solve gets the
-        kernel's failure policy at once (its answer is checked by the fallback)."""
+              tag: int, z: np.ndarray | None = None,
+              qdot_prev: np.ndarray | None = None) -> np.ndarray:
+        """θ̇ of the variant's QP at (J, ξ) with the box of (q, h) (and θ̇_prev ``qdot_prev``),
+        preferred rate ``z``, unchecked until the next :meth:`flush` (or :meth:`check`); the row
+        carries ``tag`` (the integrator's step). J may be the row's own buffer
+        ``self.J[self.count]``. A refused solve gets the kernel's failure policy at once (its
+        answer is checked by the fallback)."""
         i = self.count
         self.J[i] = J
         self.xi[i] = xi
         kernel = self.kernel
-        lb, ub = kernel.box(q, h, None if self.B is None else self.B[i])
+        lb, ub = kernel.box(q, h, None if self.B is None else self.B[i], qdot_prev)
+        if z is None:
+            self.Z[i] = 0.0
+        else:
+            self.Z[i], self.preferred = z, True
         try:
-            result = kernel.solve(self.J[i], self.xi[i], lb, ub)
+            result = kernel.solve(self.J[i], self.xi[i], lb, ub, z=z)
             x, t, why = result.x, result.solve_time, None
             alpha = result.extras.get("scale", 1.0)
         except SolverError as err:
-            sol = kernel.fall_back(self.J[i], self.xi[i], lb, ub, err)
+            sol = kernel.fall_back(self.J[i], self.xi[i], lb, ub, err, z)
             x, t, why, alpha = sol.qdot, sol.solve_time, sol.fallback, sol.scale
         self.X[i], self.T[i], self.S[i], self.tags[i] = x, t, alpha, tag
         self.fallback.append(why)
@@ -87,12 +95,14 @@ class DeferredChecks:
         LB, UB = (None, None) if self.B is None else (self.B[:c, 0].copy(), self.B[:c, 1].copy())
         fallback = tuple(self.fallback) if any(self.fallback) else None
         return self.kernel.check(self.J[:c], self.xi[:c], self.X[:c].copy(), LB, UB,
-                                 self.T[:c].copy(), fallback=fallback, scale=self.S[:c].copy())
+                                 self.T[:c].copy(), fallback=fallback, scale=self.S[:c].copy(),
+                                 Z=self.Z[:c].copy() if self.preferred else None)
 
     def clear(self) -> None:
         """Empty the block."""
         self.count = 0
         self.fallback = []
+        self.preferred = False
 
     def flush(self) -> tuple[Solutions, np.ndarray, int | None]:
         """Cross-check the waiting rows (:meth:`check`) and empty the block.

@@ -20,6 +20,7 @@ from qprr.lie import body_error, check_pose
 from qprr.limits import JointLimits
 from qprr.reference import RateField, assemble_trajectory, motion_reference
 from qprr.robot import Robot
+from qprr.secondary import check_secondary, preferred_rate
 from qprr.solve import solve
 from qprr.trajectory import JointTrajectory
 from qprr.variants import Damped, Variant
@@ -35,12 +36,21 @@ def ik(
     tol: float = 1e-10,
     max_iter: int = 100,
     solver: str | Backend | None = None,
+    secondary: Any = None,
 ) -> np.ndarray:
     """Newton–Raphson IK on the body-frame error V_b = log(g(θ)⁻¹ g*) (L&P Algorithm 6.2).
 
     Each iteration solves Δθ = J^b(θ)^† V_b as the variant's QP; with ``limits`` the step is
-    bounded so that θ + Δθ stays within the position limits (velocity limits do not apply to
-    IK steps).
+    bounded so that θ + Δθ stays within the position limits (velocity and acceleration limits
+    do not apply to IK steps, which are not rates).
+
+    With a ``secondary`` objective the step prefers z_i = s_i·secondary(0, θ_i) (``qdot_pref``
+    of :func:`qprr.solve`: Δθ = z + J^†(V_b − Jz), for Moore–Penrose Δθ = J^†V_b + (I −
+    J^†J)z), faded by s_i = min(1, ‖V_b,i‖/‖V_b,0‖): the preference moves the arm along its
+    null space while the error is large and vanishes with it, so that neither its second-order
+    effect on the pose nor a damped variant's bias ρ²(JJᵀ + ρ²I)⁻¹Jz keeps the pose from ``tol``
+    (Newton's convergence is kept). Of the poses that meet ``tol`` it favours one nearer the
+    preference; it does not move a q0 that already meets ``tol``.
 
     Args:
         robot: The manipulator.
@@ -52,6 +62,8 @@ def ik(
         tol: Convergence threshold on ‖v_b‖ (m) and ‖ω_b‖ (rad).
         max_iter: Iteration cap.
         solver: QP backend.
+        secondary: :class:`qprr.Posture` or a callable (t, θ) ↦ z (evaluated with t = 0), the
+            preferred step; None for none.
 
     Returns:
         The joint configuration θ with g(θ) = g* within ``tol``.
@@ -73,7 +85,9 @@ def ik(
                                   names=robot.joint_names)
         q = step_limits.check_configuration(q)
     backend = trajectory_backend(solver)
+    prefer = check_secondary(secondary, robot.n)
     err = np.zeros(6)
+    err0 = 0.0
     for it in range(max_iter + 1):
         g, J = robot.fk_jacobian(q, "body")
         err = body_error(g, g_target)
@@ -81,8 +95,14 @@ def ik(
             return cast(np.ndarray, q)
         if it == max_iter:
             break
+        z = preferred_rate(prefer, 0.0, q, robot.n)
+        if z is not None:  # faded: s_i = min(1, ‖V_b,i‖/‖V_b,0‖)
+            e = float(np.linalg.norm(err))
+            err0 = err0 or e
+            z = z * min(1.0, e / err0)
         try:
-            s = solve(J, err, variant, limits=step_limits, q=q, dt=1.0, solver=backend)
+            s = solve(J, err, variant, limits=step_limits, q=q, dt=1.0, solver=backend,
+                      qdot_pref=z)
         except QprrError as exc:
             raise IKError(q, err, it, f"The step failed: {exc}") from exc
         q = q + s.qdot
@@ -103,6 +123,8 @@ def waypoint_ik(
     tol: float = 1e-10,
     max_iter: int = 100,
     solver: str | Backend | None = None,
+    secondary: Any = None,
+    qdot0: np.ndarray | None = None,
 ) -> JointTrajectory:
     """IK at every waypoint, then θ̇*(t_k) = J^†(θ*(t_k)) ξ_k (option 1 of the notes).
 
@@ -121,6 +143,10 @@ def waypoint_ik(
         tol: IK convergence threshold (m and rad).
         max_iter: IK iteration cap.
         solver: QP backend.
+        secondary: A null-space preference (:class:`qprr.Posture` or a callable (t, θ) ↦ z)
+            for the IK steps (see :func:`ik`) and for the rates θ̇*(t_k) (at t_k).
+        qdot0: θ̇_prev of the first rate (default zeros); each later rate's is the one before,
+            so acceleration limits in ``limits`` bound |θ̇*(t_{k+1}) − θ̇*(t_k)|.
 
     Returns:
         A :class:`~qprr.trajectory.JointTrajectory` like :func:`qprr.resolved_rate` returns.
@@ -131,7 +157,9 @@ def waypoint_ik(
     variant = Damped(rho=1e-4) if variant is None else variant
     ref = motion_reference(motion, dt, twist, frame)
     backend = trajectory_backend(solver)
-    rates = RateField(robot, ref, variant, frame, limits, 0.0, backend, "raise")
+    rates = RateField(robot, ref, variant, frame, limits, 0.0, backend, "raise",
+                      secondary=secondary)
+    prev = rates.stepper.qdot_prev if qdot0 is None else robot.check_q(qdot0, "qdot0")
     q = robot.check_q(robot.home if q0 is None else q0, "q0")  # None: the first IK from home
     qs: list[np.ndarray] = []
     diags: list[tuple[np.ndarray, float, int, float]] = []
@@ -139,10 +167,11 @@ def waypoint_ik(
     for k, tk in enumerate(ref.t):
         try:
             q = ik(robot, ref.poses[k], q, variant=ik_variant, limits=limits, tol=tol,
-                   max_iter=max_iter, solver=backend)
+                   max_iter=max_iter, solver=backend, secondary=secondary)
             h = ref.t[k + 1] - tk if k + 1 < len(ref.t) else ref.t[-1] - ref.t[-2]
             xi_k = None if ref.node_twists is None else ref.node_twists[k]
-            s = rates(tk, q, h, min(k, len(ref.t) - 2), xi_k)
+            s = rates(tk, q, h, min(k, len(ref.t) - 2), xi_k, prev)
+            prev = s.qdot
         except QprrError as err:
             failure = err
             break

@@ -4,9 +4,9 @@ Every entry point — :func:`qprr.solve`, :class:`qprr.Stepper` (``step``, ``run
 ``rates_at``), :func:`qprr.resolved_rate` with every integrator, :func:`qprr.ik`,
 :func:`qprr.waypoint_ik` and ``qprr compare`` — goes through a :class:`Kernel`:
 
-1. the box: the intersection of every constraint's bounds on θ̇ at (q, Δt)
-   (:meth:`Kernel.box`; an empty intersection is an :class:`~qprr.errors.InfeasibleError`
-   naming the joints);
+1. the box: the intersection of every constraint's bounds on θ̇ at (q, Δt) — and θ̇_prev for
+   the constraints that bound the change of rate (:meth:`Kernel.box`; an empty intersection is
+   an :class:`~qprr.errors.InfeasibleError` naming the joints);
 2. the QP of the objective (the variant), solved by the backend (:meth:`Kernel.solve`), whose
    answer must lie within the box (an answer beyond it is a solver failure);
 3. the cross-check against the closed form (:func:`qprr.cross_check.cross_check`), K answers at
@@ -19,6 +19,13 @@ Every entry point — :func:`qprr.solve`, :class:`qprr.Stepper` (``step``, ``run
 With ``preserve_direction=True`` step 2 has a first stage: the largest α ∈ [0, 1] with
 Jθ̇ = αξ inside the box (an LP, :func:`qprr.direction.max_scale`); the variant's QP, its check
 and the failure policy then run on α ξ (``Solution.scale`` = α; the residual stays ‖Jθ̇ − ξ‖).
+
+A preferred rate z (``qdot_pref``, a null-space preference) is one change of variable,
+u = θ̇ − z (:func:`~qprr.secondary.shifted`): the objective ‖ξ − Jθ̇‖² + ρ²‖θ̇ − z‖²_W (or
+min ‖θ̇ − z‖_W s.t. Jθ̇ = ξ) is the variant's own in u with ξ' = ξ − Jz and the box
+lb − z ≤ u ≤ ub − z, so steps 2 and 3 run unchanged on (ξ', box − z) and the answer is
+θ̇ = z + u, whose closed form is z + J^†(ξ − Jz) (with ``preserve_direction`` it is not
+defined: InputError).
 """
 
 from __future__ import annotations
@@ -40,6 +47,7 @@ from qprr.errors import (
     SingularJacobianError,
     SolverError,
 )
+from qprr.secondary import shifted
 from qprr.solution import Solution, Solutions
 from qprr.variants import QP, Variant
 
@@ -95,6 +103,8 @@ class Kernel:
         # Pass the box to the backend unless every constraint's bounds are infinite (a box
         # given without constraints, lb/ub to solve(), is always passed).
         self.bounded = not constraints or any(c.bounded for c in constraints)
+        #: The constraints that read θ̇_prev (the others are not passed it).
+        self.uses_qdot_prev = [c.uses_qdot_prev for c in constraints]
         self._fallbacks: dict[str, Backend] = {}
         self._P, self._q = np.empty((n, n)), np.empty(n)  # the QP's buffers, kept
 
@@ -105,22 +115,33 @@ class Kernel:
 
     # --- 1. the box ------------------------------------------------------------------------
 
-    def box(self, q: np.ndarray | None, dt: float | None,
-            out: np.ndarray | None = None) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """lb ≤ θ̇ ≤ ub: the intersection of the constraints' boxes at (q, dt), in ``out``
-        (2×n) when given; (None, None) without constraints."""
+    def box(self, q: np.ndarray | None, dt: float | None, out: np.ndarray | None = None,
+            qdot_prev: np.ndarray | None = None
+            ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """lb ≤ θ̇ ≤ ub: the intersection of the constraints' boxes at (q, dt) (and the rate
+        ``qdot_prev`` of the step before, for the constraints that use it), in ``out`` (2×n)
+        when given; (None, None) without constraints."""
         if not self.constraints:
             return None, None
         first, *rest = self.constraints
+        prev = qdot_prev if self.uses_qdot_prev[0] else None
         if q is None or dt is None:
-            lb, ub = first.bounds(q, dt)  # raises the InputError that says what is missing
+            # raises the InputError that says what is missing
+            lb, ub = first.bounds(q, dt) if prev is None else first.bounds(q, dt, prev)
             if out is not None:
                 out[0], out[1] = lb, ub
                 lb, ub = out[0], out[1]
-        else:
+        elif prev is None:
             lb, ub = first.rate_bounds(q, dt, out=out)
-        for c in rest:
-            lo, hi = c.bounds(q, dt) if q is None or dt is None else c.rate_bounds(q, dt)
+        else:
+            lb, ub = first.rate_bounds(q, dt, out=out, qdot_prev=prev)
+        for i, c in enumerate(rest, 1):
+            prev = qdot_prev if self.uses_qdot_prev[i] else None
+            if q is None or dt is None:
+                lo, hi = c.bounds(q, dt) if prev is None else c.bounds(q, dt, prev)
+            else:
+                lo, hi = (c.rate_bounds(q, dt) if prev is None
+                          else c.rate_bounds(q, dt, qdot_prev=prev))
             np.maximum(lb, lo, out=lb)
             np.minimum(ub, hi, out=ub)
         if rest and (lb > ub).any():
@@ -137,12 +158,27 @@ class Kernel:
 
     def solve(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
               ub: np.ndarray | None, solver: Backend | None = None,
-              equilibrate: bool = False) -> BackendResult:
+              equilibrate: bool = False, z: np.ndarray | None = None) -> BackendResult:
         """The variant's QP with the box through the backend (or ``solver``), unchecked; the
         answer lies within the box. ``equilibrate`` scales the objective by 1/max|P| and each
         equality row by 1/max|A_i| first (the same minimizer, for backends whose absolute
         tolerances misjudge a badly scaled problem). With ``preserve_direction`` the QP is that
-        of α ξ (:meth:`scale`), α in ``extras["scale"]``. Raises SolverError, InfeasibleError."""
+        of α ξ (:meth:`scale`), α in ``extras["scale"]``. ``z``: the preferred rate, solved as
+        the QP in u = θ̇ − z (:func:`~qprr.secondary.shifted`); the result is θ̇. Raises SolverError,
+        InfeasibleError (InputError: ``z`` with ``preserve_direction``)."""
+        if z is not None:
+            if self.preserve_direction:
+                raise InputError("qdot_pref", "a preferred rate (qdot_pref, secondary=) and "
+                                              "preserve_direction=True together are not "
+                                              "defined: pass one of them.")
+            xi_u, lb_u, ub_u = shifted(J, xi, lb, ub, z)
+            try:
+                result = self.solve(J, xi_u, lb_u, ub_u, solver, equilibrate)
+            except InfeasibleError:  # (feasibility does not depend on z: say it of θ̇)
+                assert lb is not None and ub is not None  # only a box makes it infeasible
+                raise self._infeasible(J, xi, lb, ub) from None
+            result.x = result.x + z
+            return result
         solver = self.backend if solver is None else solver
         alpha = 1.0
         if self.preserve_direction:
@@ -196,10 +232,14 @@ class Kernel:
     def check(self, J: np.ndarray, xi: np.ndarray, X: np.ndarray, LB: np.ndarray | None,
               UB: np.ndarray | None, T: np.ndarray, solver: str | None = None,
               fallback: tuple[str | None, ...] | None = None,
-              scale: np.ndarray | None = None) -> tuple[Solutions, Check | None]:
+              scale: np.ndarray | None = None,
+              Z: np.ndarray | None = None) -> tuple[Solutions, Check | None]:
         """K answers X (K×n) at J (K×m×n), ξ (K×m) as :class:`Solutions`, cross-checked
         unless the policy is off (then the Check is None). ``scale`` (K,): the α of
-        ``preserve_direction``, each row checked as the QP of α ξ (the residual is against ξ)."""
+        ``preserve_direction``, each row checked as the QP of α ξ (the residual is against ξ).
+        ``Z`` (K×n): the preferred rates; the check is then that of u = θ̇ − z against ξ − Jz
+        and the box − z (:func:`~qprr.secondary.shifted`), the closed forms reported
+        z + J^†(ξ − Jz)."""
         r = np.einsum("kij,kj->ki", J, X) - xi
         residual = np.sqrt(np.einsum("ki,ki->k", r, r))
         name = self.backend.name if solver is None else solver
@@ -211,45 +251,55 @@ class Kernel:
             return Solutions(X, None, nan, nan.copy(), active_mask(X, LB, UB, self.tol),
                              residual, T, name, LB, UB, fallback, rho, scale), None
         scaled = xi if not self.preserve_direction else xi * scale[:, None]
-        chk = cross_check(self.variant, J, scaled, X, LB, UB, self.tol,
-                          floor=self.tolerance is None)
-        return Solutions(X, chk.closed, chk.deviation, chk.tolerance, chk.active, residual, T,
+        if Z is None:
+            chk = cross_check(self.variant, J, scaled, X, LB, UB, self.tol,
+                              floor=self.tolerance is None)
+            closed = chk.closed
+        else:  # the problem in u = θ̇ − z, as it was solved
+            xi_u, LB_u, UB_u = shifted(J, scaled, LB, UB, Z)
+            chk = cross_check(self.variant, J, xi_u, X - Z, LB_u, UB_u, self.tol,
+                              floor=self.tolerance is None, offset=Z)
+            closed = chk.closed + Z
+        return Solutions(X, closed, chk.deviation, chk.tolerance, chk.active, residual, T,
                          name, LB, UB, fallback, rho, scale), chk
 
     # --- 4. one problem, with the failure policy -------------------------------------------
 
     def solve_checked(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
-                      ub: np.ndarray | None) -> Solution:
-        """One problem: solve, check, and on a refusal or a failed check the exact fallback."""
+                      ub: np.ndarray | None, z: np.ndarray | None = None) -> Solution:
+        """One problem: solve, check, and on a refusal or a failed check the exact fallback
+        (``z``: the preferred rate, see the module docstring)."""
         try:
-            result = self.solve(J, xi, lb, ub)
+            result = self.solve(J, xi, lb, ub, z=z)
         except InfeasibleError:
             raise
         except SolverError as err:
-            return self.fall_back(J, xi, lb, ub, err)
-        sol, chk = self._one(J, xi, result, lb, ub, self.backend.name)
+            return self.fall_back(J, xi, lb, ub, err, z)
+        sol, chk = self._one(J, xi, result, lb, ub, self.backend.name, z=z)
         if chk is not None and chk.failed().size:
             chk_err = chk.error(0, self.backend.name, J)
             if not isinstance(chk_err, CrossCheckError):
                 raise chk_err  # a singular closed form: no backend can change that
             try:
-                return self.fall_back(J, xi, lb, ub, chk_err)
+                return self.fall_back(J, xi, lb, ub, chk_err, z)
             except QprrError as err:  # raise (policy "raise") or warn: the fallbacks' reason
                 report(err if isinstance(err, CrossCheckError) else chk_err, self.policy)
         return sol
 
     def _one(self, J: np.ndarray, xi: np.ndarray, result: BackendResult, lb: np.ndarray | None,
-             ub: np.ndarray | None, name: str,
-             fallback: str | None = None) -> tuple[Solution, Check | None]:
+             ub: np.ndarray | None, name: str, fallback: str | None = None,
+             z: np.ndarray | None = None) -> tuple[Solution, Check | None]:
         sols, chk = self.check(J[None], xi[None], result.x[None],
                                None if lb is None else lb[None], None if ub is None else ub[None],
                                np.array([result.solve_time]), name,
                                None if fallback is None else (fallback,),
-                               np.array([result.extras.get("scale", 1.0)]))
+                               np.array([result.extras.get("scale", 1.0)]),
+                               None if z is None else z[None])
         return sols[0], chk
 
     def fall_back(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
-                  ub: np.ndarray | None, err: QprrError) -> Solution:
+                  ub: np.ndarray | None, err: QprrError,
+                  z: np.ndarray | None = None) -> Solution:
         """The failure policy for an answer that failed with ``err``: the first exact
         fallback whose answer passes its check, or ``err`` raised."""
         if not self.fallback:
@@ -263,10 +313,10 @@ class Kernel:
             if solver is None:
                 continue
             try:
-                result = self.solve(J, xi, lb, ub, solver, equilibrate=True)
+                result = self.solve(J, xi, lb, ub, solver, equilibrate=True, z=z)
             except SolverError:
                 continue
-            sol, chk = self._one(J, xi, result, lb, ub, name, reason)
+            sol, chk = self._one(J, xi, result, lb, ub, name, reason, z)
             if chk is None or not chk.failed().size:
                 return sol
             if chk.problems[0].startswith(UNDECIDED) and undecided is None:

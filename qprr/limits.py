@@ -1,4 +1,4 @@
-"""Joint position and velocity limits as box constraints on θ̇.
+"""Joint position, velocity and acceleration limits as box constraints on θ̇.
 
 At a configuration q and step dt, the limits become the box (mink's ConfigurationLimit does
 the same for positions)
@@ -6,7 +6,13 @@ the same for positions)
     max(−q̇_max, γ(q_min − q)/dt) ≤ θ̇ ≤ min(q̇_max, γ(q_max − q)/dt),
 
 with a gain γ ∈ (0, 1]: after an Euler step q + dt·θ̇ the joint lands at most the fraction γ of
-the remaining distance towards its limit, never beyond it.
+the remaining distance towards its limit, never beyond it. With acceleration limits q̈_max and
+the previous step's rate θ̇_prev, the box is intersected with
+
+    θ̇_prev − q̈_max·dt ≤ θ̇ ≤ θ̇_prev + q̈_max·dt
+
+(no acceleration bound when there is no θ̇_prev); an empty intersection is an
+:class:`~qprr.errors.InfeasibleError` naming the joints.
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ from numpy.typing import ArrayLike
 from qprr.constraints import Constraint
 from qprr.errors import InfeasibleError, InputError
 from qprr.reprs import short_repr
-from qprr.validation import check_positive, check_scalar, frozen, real_array
+from qprr.validation import check_positive, check_scalar, check_vector, frozen, real_array
 
 if TYPE_CHECKING:
     from qprr.robot import Robot
@@ -33,7 +39,7 @@ POSITION_SLACK = 1e-9
 
 @dataclass(frozen=True, repr=False)
 class JointLimits(Constraint):
-    """Joint position limits (and optionally velocity limits) for the QP.
+    """Joint position limits (and optionally velocity and acceleration limits) for the QP.
 
     Args:
         q_min: Lower position limits (n,), rad or m; −inf for none.
@@ -41,6 +47,9 @@ class JointLimits(Constraint):
         qdot_max: Velocity limits (n,) or a scalar, > 0; None for none.
         gain: γ ∈ (0, 1], the fraction of the distance to a limit one step may cover.
         names: Joint names, for error messages.
+        qddot_max: Acceleration limits (n,) or a scalar, > 0 (rad/s² or m/s², inf for none);
+            None for none. They bound |θ̇ − θ̇_prev| ≤ q̈_max·dt whenever the previous rate
+            θ̇_prev is known (``qdot_prev=`` of :func:`qprr.solve`; carried by the planners).
     """
 
     q_min: np.ndarray
@@ -48,6 +57,7 @@ class JointLimits(Constraint):
     qdot_max: np.ndarray | None = None
     gain: float = 0.95
     names: Sequence[str] | None = field(default=None, compare=False)
+    qddot_max: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         q_min = real_array(self.q_min, "q_min")
@@ -63,16 +73,10 @@ class JointLimits(Constraint):
         n = q_min.size
         object.__setattr__(self, "q_min", frozen(q_min))
         object.__setattr__(self, "q_max", frozen(q_max))
-        if self.qdot_max is not None:
-            qd = real_array(self.qdot_max, "qdot_max")
-            if qd.ndim > 1 or (qd.ndim == 1 and qd.shape != (n,)):
-                raise InputError("qdot_max", f"expected a scalar or a vector of shape ({n},), "
-                                             f"got shape {qd.shape}.")
-            qd = np.broadcast_to(qd, (n,)).copy()
-            if np.any(np.isnan(qd)) or np.any(qd <= 0.0):
-                raise InputError("qdot_max",
-                                 f"velocity limits must be > 0 (inf for none), got {qd}.")
-            object.__setattr__(self, "qdot_max", frozen(qd))
+        for attr, what in (("qdot_max", "velocity"), ("qddot_max", "acceleration")):
+            if getattr(self, attr) is not None:
+                object.__setattr__(self, attr, frozen(_per_joint(getattr(self, attr), n, attr,
+                                                                 what)))
         object.__setattr__(self, "gain", check_scalar(self.gain, "gain", low=0.0, low_open=True,
                                                       high=1.0))
         if self.names is not None:
@@ -81,13 +85,19 @@ class JointLimits(Constraint):
             object.__setattr__(self, "names", tuple(str(x) for x in self.names))
 
     def __repr__(self) -> str:
-        return short_repr(self, ["n", "q_min", "q_max", "qdot_max", "gain"])
+        return short_repr(self, ["n", "q_min", "q_max", "qdot_max", "gain", "qddot_max"])
 
     @classmethod
-    def from_robot(cls, robot: Robot, *, velocity: bool = True, gain: float = 0.95) -> JointLimits:
-        """The robot's published position limits, and its velocity limits when ``velocity``."""
+    def from_robot(cls, robot: Robot, *, velocity: bool = True, acceleration: bool = True,
+                   gain: float = 0.95) -> JointLimits:
+        """The robot's published position limits, its velocity limits when ``velocity`` and its
+        acceleration limits when ``acceleration`` (:attr:`qprr.Robot.qddot_max`: the model's
+        custom numeric ``qprr_qddot_max``, one value per planned joint or per joint of the
+        chain, rad/s²; none when the model has no such numeric)."""
         qd = robot.qdot_max if velocity and np.any(np.isfinite(robot.qdot_max)) else None
-        return cls(robot.q_min, robot.q_max, qd, gain=gain, names=list(robot.joint_names))
+        qdd = robot.qddot_max if acceleration else None
+        return cls(robot.q_min, robot.q_max, qd, gain=gain, names=list(robot.joint_names),
+                   qddot_max=qdd)
 
     @property
     def n(self) -> int:
@@ -113,18 +123,34 @@ class JointLimits(Constraint):
                 "inside the limits (for instance robot.home).", joints, q[out])
         return cast(np.ndarray, np.clip(q, self.q_min, self.q_max))
 
+    @cached_property
+    def uses_qdot_prev(self) -> bool:  # type: ignore[override]
+        """True when acceleration limits are set (the box then depends on θ̇_prev)."""
+        return self.qddot_max is not None
+
     def bounds(
-        self, q: ArrayLike | None = None, dt: float | None = None
+        self, q: ArrayLike | None = None, dt: float | None = None,
+        qdot_prev: ArrayLike | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Box lb ≤ θ̇ ≤ ub at configuration q for a step dt.
 
-        lb = max(−q̇_max, γ(q_min − q)/dt), ub = min(q̇_max, γ(q_max − q)/dt) (position terms
-        only when q and dt are given, velocity terms only when q̇_max is set).
+        lb = max(−q̇_max, γ(q_min − q)/dt, θ̇_prev − q̈_max·dt), ub = min(q̇_max,
+        γ(q_max − q)/dt, θ̇_prev + q̈_max·dt) (position terms only when q and dt are given,
+        velocity terms only when q̇_max is set, acceleration terms only when q̈_max and
+        θ̇_prev are).
 
         Raises:
-            InputError: Position limits need q and dt, and dt must be > 0.
-            InfeasibleError: q lies outside its limits.
+            InputError: Position and acceleration limits need q and dt, and dt must be > 0.
+            InfeasibleError: q lies outside its limits, or the acceleration bound leaves some
+                joint no rate within the others.
         """
+        if qdot_prev is not None and self.qddot_max is not None:
+            if q is None or dt is None:
+                raise InputError("q/dt", "acceleration limits turn into rate bounds only with "
+                                         "the configuration q and the step dt; pass both.")
+            prev = check_vector(qdot_prev, self.n, "qdot_prev", bounded=True)
+            lb, ub = self.bounds(q, dt)
+            return self._accelerated(lb, ub, prev, check_positive(dt, "dt", "s"))
         if not self._has_position:
             if q is not None:
                 q = np.asarray(q, dtype=np.float64)
@@ -145,8 +171,8 @@ class JointLimits(Constraint):
             q = self.check_configuration(q)
         return self.rate_bounds(q, dt)
 
-    def rate_bounds(self, q: np.ndarray, dt: float,
-                    out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def rate_bounds(self, q: np.ndarray, dt: float, out: np.ndarray | None = None, *,
+                    qdot_prev: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`bounds` for a finite float64 q of shape (n,) and a float dt > 0, checked only
         as far as the box itself shows: the per-step kernel of :class:`qprr.stepper.Stepper`.
 
@@ -154,8 +180,13 @@ class JointLimits(Constraint):
         :meth:`bounds`, which clips round-off or raises InfeasibleError.
         Without position limits q does not enter the box and is not looked at. (A q that
         :meth:`bounds` has checked and clipped always passes the sign test.) ``out``, a 2×n
-        buffer, receives (lb, ub) as its rows; they are returned as views of it.
+        buffer, receives (lb, ub) as its rows; they are returned as views of it. With
+        ``qdot_prev`` and acceleration limits the box is intersected with
+        θ̇_prev ± q̈_max·dt (:meth:`bounds`).
         """
+        if qdot_prev is not None and self.qddot_max is not None:
+            lb, ub = self.rate_bounds(q, dt, out)
+            return self._accelerated(lb, ub, qdot_prev, dt)
         has_position, vel_lb, vel_ub, q_box = self._cache
         box = np.empty((2, self.n)) if out is None else out
         if not has_position:
@@ -172,6 +203,24 @@ class JointLimits(Constraint):
             return box[0], box[1]
         np.maximum(lb, vel_lb, out=lb)
         np.minimum(ub, vel_ub, out=ub)
+        return lb, ub
+
+    def _accelerated(self, lb: np.ndarray, ub: np.ndarray, prev: np.ndarray,
+                     dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """lb, ub intersected in place with θ̇_prev ± q̈_max·dt; InfeasibleError when empty."""
+        assert self.qddot_max is not None  # called only with acceleration limits
+        reach = self.qddot_max * dt
+        np.maximum(lb, prev - reach, out=lb)
+        np.minimum(ub, prev + reach, out=ub)
+        if (lb > ub).any():
+            bad = np.flatnonzero(lb > ub)
+            names = [self.joint_name(i) for i in bad]
+            raise InfeasibleError(
+                "the acceleration limits leave no feasible rate for "
+                + ", ".join(f"{names[j]} (|θ̇ − {prev[i]:.4g}| ≤ {reach[i]:.4g} rad/s outside "
+                            "its position/velocity bounds)" for j, i in enumerate(bad))
+                + ": the joint cannot brake or speed up enough within one step.",
+                names, np.stack([lb[bad], ub[bad]], axis=1))
         return lb, ub
 
     @property
@@ -200,3 +249,15 @@ class JointLimits(Constraint):
         if self.qdot_max is None:
             return has_position, np.full(self.n, -np.inf), np.full(self.n, np.inf), q_box
         return has_position, -self.qdot_max, self.qdot_max.copy(), q_box
+
+
+def _per_joint(value: ArrayLike, n: int, name: str, what: str) -> np.ndarray:
+    """A per-joint limit (scalar or (n,)), > 0 (inf for none), as a new (n,) array."""
+    a = real_array(value, name)
+    if a.ndim > 1 or (a.ndim == 1 and a.shape != (n,)):
+        raise InputError(name, f"expected a scalar or a vector of shape ({n},), got shape "
+                               f"{a.shape}.")
+    out: np.ndarray = np.broadcast_to(a, (n,)).copy()
+    if np.any(np.isnan(out)) or np.any(out <= 0.0):
+        raise InputError(name, f"{what} limits must be > 0 (inf for none), got {out}.")
+    return out

@@ -23,6 +23,7 @@ from qprr.errors import InputError
 from qprr.lie import inverse, log, rotation_angles
 from qprr.limits import JointLimits
 from qprr.robot import Robot
+from qprr.secondary import preferred_rate
 from qprr.solution import Solution
 from qprr.stepper import CHECK_CHUNK, Stepper
 from qprr.trajectory import JointTrajectory
@@ -121,16 +122,18 @@ def _error_twist(g: np.ndarray, g_des: np.ndarray, frame: str) -> np.ndarray:
 
 class RateField:
     """θ̇ = f(t, θ) = J^†(θ)(ξ(t) + K·e(θ, t)), one checked QP per evaluation (through a
-    :class:`~qprr.stepper.Stepper`, which keeps the solver model and Jacobian buffer)."""
+    :class:`~qprr.stepper.Stepper`, which keeps the solver model and Jacobian buffer), with the
+    preferred rate z = secondary(t, θ) of every evaluation (:mod:`qprr.secondary`)."""
 
     def __init__(self, robot: Robot, ref: Reference, variant: Variant, frame: str,
                  limits: JointLimits | Constraint | list[Constraint] | None, gain: float,
                  backend: Backend, cross_check: str,
-                 fallback: bool = True, preserve_direction: bool = False):
+                 fallback: bool = True, preserve_direction: bool = False,
+                 secondary: Any = None):
         self.robot, self.ref, self.frame, self.gain = robot, ref, frame, gain
         self.stepper = Stepper(robot, variant, limits=limits, frame=frame, solver=backend,
                                cross_check=cross_check, fallback=fallback,
-                               preserve_direction=preserve_direction)
+                               preserve_direction=preserve_direction, secondary=secondary)
 
     def twist(self, t: float, k: int, g: np.ndarray | None, xi: np.ndarray | None = None
               ) -> np.ndarray:
@@ -150,28 +153,36 @@ class RateField:
         return DeferredChecks(self.stepper.kernel, 6, self.robot.n, CHECK_CHUNK)
 
     def rate(self, t: float, q: np.ndarray, dt: float, k: int, deferred: DeferredChecks,
-             node: np.ndarray | None = None) -> np.ndarray:
+             node: np.ndarray | None = None, qdot_prev: np.ndarray | None = None,
+             node_prev: np.ndarray | None = None) -> np.ndarray:
         """θ̇ at time t in segment k, configuration q, step dt: the evaluation of
         :meth:`__call__` with its cross-check deferred to ``deferred``'s next flush. With a
-        ``node`` twist, the rate with that twist (and the same J, box and closed-loop term) is
-        solved first, into the row before this one."""
+        ``node`` twist, the rate with that twist (and the same J, box and closed-loop term,
+        θ̇_prev ``node_prev``) is solved first, into the row before this one, and kept as
+        :attr:`node_rate`."""
         stepper = self.stepper
         q = stepper._check_q(q)
         J = stepper.jacobian(q)
         g = stepper.pose() if self.gain else None
         if stepper._validate_each_call:
             stepper.variant.validate(J)
+        z = preferred_rate(stepper.secondary, t, q, self.robot.n)
         if node is not None:
-            deferred.solve(J, stepper._check_twist(self.twist(t, k, g, node)), q, dt, k)
-        return deferred.solve(J, stepper._check_twist(self.twist(t, k, g)), q, dt, k)
+            self.node_rate = deferred.solve(J, stepper._check_twist(self.twist(t, k, g, node)),
+                                            q, dt, k, z, node_prev)
+        return deferred.solve(J, stepper._check_twist(self.twist(t, k, g)), q, dt, k, z,
+                              qdot_prev)
 
     def __call__(self, t: float, q: np.ndarray, dt: float, k: int,
-                 xi: np.ndarray | None = None) -> Solution:
+                 xi: np.ndarray | None = None, qdot_prev: np.ndarray | None = None) -> Solution:
         """The checked solve at time t in segment k, configuration q, step dt (twist ξ given,
-        or that of the reference)."""
-        J = self.stepper.jacobian(q)
-        xi = self.twist(t, k, self.stepper.pose() if self.gain else None, xi)
-        return self.stepper.solve(J, xi, q, dt)
+        or that of the reference), preferred rate secondary(t, q), previous rate
+        ``qdot_prev`` (for acceleration limits; None: none)."""
+        stepper = self.stepper
+        J = stepper.jacobian(q)
+        xi = self.twist(t, k, stepper.pose() if self.gain else None, xi)
+        z = preferred_rate(stepper.secondary, t, q, self.robot.n)
+        return stepper.solve(J, xi, q, dt, qdot_pref=z, qdot_prev=qdot_prev)
 
 
 def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray],

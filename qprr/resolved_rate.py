@@ -33,7 +33,7 @@ from qprr.reference import (
 from qprr.robot import Robot
 from qprr.solution import Solution
 from qprr.trajectory import JointTrajectory
-from qprr.validation import check_choice, check_frame, check_positive, check_scalar
+from qprr.validation import check_choice, check_frame, check_positive, check_scalar, check_vector
 from qprr.variants import Variant
 
 INTEGRATORS = ("euler", "rk4", "rk45")
@@ -60,6 +60,8 @@ def resolved_rate(
     progress: Callable[[float], None] | None = None,
     strict: bool = False,
     preserve_direction: bool = False,
+    secondary: Any = None,
+    qdot0: ArrayLike | None = None,
 ) -> JointTrajectory:
     """Plan a joint trajectory by resolved rate: integrate θ̇ = J^†(θ) ξ(t).
 
@@ -101,6 +103,14 @@ def resolved_rate(
             α ∈ [0, 1] the limits allow; MoorePenrose and Weighted only), see
             :func:`qprr.solve`: where a limit binds the arm slows down along the path instead
             of leaving it, and falls behind g*(t) (a gain K pulls it back along the path).
+        secondary: A null-space preference, :class:`qprr.Posture` (z = k(q_rest − θ)) or a
+            callable (t, θ) ↦ z: every evaluation (RK stages too) solves with
+            ``qdot_pref = z(t, θ)`` (:mod:`qprr.secondary`).
+        qdot0: The rate before t₀ (default zeros), θ̇_prev of the first step: each step's
+            θ̇_prev is the step before's, so acceleration limits (``JointLimits(...,
+            qddot_max=a)``) hold from qdot0 on (guide page "Acceleration limits": |θ̇_{k+1} −
+            θ̇_k| ≤ aΔt for the stored rates, every integrator; for Euler also for the rates
+            (θ_{k+1} − θ_k)/Δt; RK stages stay within aΔt of their step's first rate).
 
     Returns:
         A :class:`~qprr.trajectory.JointTrajectory` with θ_k, θ̇_k, task errors against g*(t_k),
@@ -127,14 +137,16 @@ def resolved_rate(
         q0 = c.check_configuration(q0)
     ref = motion_reference(motion, dt, twist, frame)
     field = RateField(robot, ref, variant, frame, limits, gain, trajectory_backend(solver),
-                       cross_check, fallback, preserve_direction)
+                       cross_check, fallback, preserve_direction, secondary)
+    prev0 = field.stepper.qdot_prev if qdot0 is None else check_vector(qdot0, robot.n, "qdot0",
+                                                                       bounded=True)
     method = f"resolved_rate/{integrator}/{variant.name}"
     step: Callable[..., np.ndarray]
     if integrator == "rk45":
         step = partial(_rk45_step, rtol=rtol, atol=atol)
     else:
         step = {"euler": _euler_step, "rk4": _rk4_step}[integrator]
-    qs, sols, error = _integrate_fixed(field, ref.t, q0, box, step, progress)
+    qs, sols, error = _integrate_fixed(field, ref.t, q0, box, step, progress, prev0)
     traj = assemble_trajectory(robot, ref, qs, sols, frame, method)
     if error is not None:
         error.partial = traj
@@ -150,28 +162,31 @@ Diag = tuple[np.ndarray, float, int, float]
 Box = tuple[np.ndarray, np.ndarray] | None
 
 #: θ̇ = rate(t, θ, Δt, k): one evaluation of the rate field in segment k.
-Rate = Callable[[float, np.ndarray, float, int], np.ndarray]
+#: (θ̇_prev: the previous rate, for acceleration limits).
+Rate = Callable[[float, np.ndarray, float, int, np.ndarray], np.ndarray]
 
 
 def _euler_step(rate: Rate, k: int, t: float, q: np.ndarray, h: float,
-                box: Box) -> np.ndarray:
-    """θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k (forward Euler, the notes' first-order scheme)."""
-    return euler(q, h, rate(t, q, h, k))
+                box: Box, prev: np.ndarray) -> np.ndarray:
+    """θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k (forward Euler, the notes' first-order scheme); θ̇_prev
+    = ``prev``, the step before's rate."""
+    return euler(q, h, rate(t, q, h, k, prev))
 
 
 def _rk4_step(rate: Rate, k: int, t: float, q: np.ndarray, h: float,
-              box: Box) -> np.ndarray:
+              box: Box, prev: np.ndarray) -> np.ndarray:
     """Classical RK4: θ_{k+1} = θ_k + h/6 (k₁ + 2k₂ + 2k₃ + k₄) (Butcher 1.0/0.5/0.5/1.0).
 
     With limits, stage configurations are clipped into the limits, and a step whose combination
-    would leave them falls back to a limit-respecting Euler step.
+    would leave them falls back to a limit-respecting Euler step. k₁ has θ̇_prev = ``prev``
+    (the step before's k₁), the stages k₂…k₄ θ̇_prev = k₁ (no stage is more than h after t_k).
     """
     clip: Callable[[np.ndarray], np.ndarray] = (
         (lambda x: x) if box is None else (lambda x: np.clip(x, box[0], box[1])))
-    k1 = rate(t, q, h, k)
-    k2 = rate(t + h / 2, clip(q + h / 2 * k1), h, k)
-    k3 = rate(t + h / 2, clip(q + h / 2 * k2), h, k)
-    k4 = rate(t + h, clip(q + h * k3), h, k)
+    k1 = rate(t, q, h, k, prev)
+    k2 = rate(t + h / 2, clip(q + h / 2 * k1), h, k, k1)
+    k3 = rate(t + h / 2, clip(q + h / 2 * k2), h, k, k1)
+    k4 = rate(t + h, clip(q + h * k3), h, k, k1)
     q_next: np.ndarray = q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     if box is not None and ((q_next < box[0]).any() or (q_next > box[1]).any()):
         q_next = euler(q, h, k1)
@@ -190,9 +205,12 @@ def _diag(qdot: np.ndarray, dev: np.ndarray, n_act: np.ndarray, st: np.ndarray) 
 
 def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
                      box: Box, step: Callable[..., np.ndarray],
-                     progress: Callable[[float], None] | None = None
+                     progress: Callable[[float], None] | None = None,
+                     qdot0: np.ndarray | None = None
                      ) -> tuple[list[np.ndarray], list[Diag], QprrError | None]:
-    """Fixed-step integration over the sample times; stops at the first failure.
+    """Fixed-step integration over the sample times; stops at the first failure. Each step's
+    first evaluation has θ̇_prev = the step before's (qdot0, zeros by default, for the first),
+    each node rate the node rate before's.
 
     Every evaluation is solved at once and cross-checked with the others of its block
     (:class:`~qprr.deferred.DeferredChecks`); a step with an evaluation that fails its check,
@@ -218,20 +236,31 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
     every = max(1, (len(t) - 1) // 100)
     redo = -1  # the step taken up again with its evaluations checked at once
     checked: list[Solution] = []
+    rest = np.zeros(len(q0)) if qdot0 is None else qdot0
+    chain, nchain = [rest], [rest]  # θ̇_prev of step k's first evaluation, of node rate k
+    pending = [rest, rest]  # this step's first rate and node rate
 
-    def checked_rate(tt: float, x: np.ndarray, hh: float, kk: int) -> np.ndarray:
+    def checked_rate(tt: float, x: np.ndarray, hh: float, kk: int,
+                     prev: np.ndarray) -> np.ndarray:
         if first[0] and nodes is not None:
-            checked.append(field(tt, x, hh, kk, nodes[kk]))
-        first[0] = False
-        sol = field(tt, x, hh, kk)
+            checked.append(field(tt, x, hh, kk, nodes[kk], qdot_prev=nchain[kk]))
+            pending[1] = checked[-1].qdot
+        sol = field(tt, x, hh, kk, qdot_prev=prev)
         checked.append(sol)
+        if first[0]:
+            pending[0] = sol.qdot
+        first[0] = False
         return sol.qdot
 
-    def deferred_rate(tt: float, x: np.ndarray, hh: float, kk: int) -> np.ndarray:
+    def deferred_rate(tt: float, x: np.ndarray, hh: float, kk: int,
+                      prev: np.ndarray) -> np.ndarray:
         node = nodes[kk] if first[0] and nodes is not None else None
-        first[0] = False
         assert deferred is not None  # (used only when stages is set)
-        return field.rate(tt, x, hh, kk, deferred, node)
+        out = field.rate(tt, x, hh, kk, deferred, node, prev, nchain[kk])
+        if first[0]:
+            pending[:] = [out, out if node is None else field.node_rate]
+        first[0] = False
+        return out
 
     def settle(limit: int) -> int | None:
         """Check the waiting rows and fill the diagnostics of their steps before ``limit``;
@@ -266,13 +295,13 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
             try:
                 if k == redo or stages is None:
                     checked.clear()
-                    q_next = step(checked_rate, k, t[k], qs[-1], h, box)
+                    q_next = step(checked_rate, k, t[k], qs[-1], h, box, chain[k])
                     diags.append(_diag(np.array([s.qdot for s in checked]),
                                        np.array([s.deviation for s in checked]),
                                        np.array([s.n_active for s in checked]),
                                        np.array([s.solve_time for s in checked])))
                 else:
-                    q_next = step(deferred_rate, k, t[k], qs[-1], h, box)
+                    q_next = step(deferred_rate, k, t[k], qs[-1], h, box, chain[k])
                     diags.append(None)
             except QprrError as err:
                 if k == redo or stages is None:  # checked at once: the error stands
@@ -281,6 +310,8 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
                 bad = k  # the earlier rows first; then step k again, checked at once
                 break
             qs.append(q_next)
+            chain.append(pending[0])
+            nchain.append(pending[1])
             k += 1
         else:
             bad = None
@@ -290,15 +321,16 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
                 else bad
         if failure is not None or bad is None:
             break
-        del qs[bad + 1:]
+        del qs[bad + 1:], chain[bad + 1:], nchain[bad + 1:]
         del diags[bad:]
         k = redo = bad
     done = [d for d in diags if d is not None]
     if failure is not None:
         return qs, done, failure
     try:  # the rate at the last sample, for the spline's end condition
-        s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1) if nodes is None else \
-            field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1, nodes[len(t) - 1])
+        s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1, qdot_prev=chain[-1]) \
+            if nodes is None else field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1,
+                                        nodes[len(t) - 1], qdot_prev=nchain[-1])
         done.append((s.qdot, s.deviation, s.n_active, s.solve_time))
     except QprrError as err:
         return qs, done, err
@@ -306,22 +338,28 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
 
 
 def _rk45_step(rate: Rate, k: int, t: float, q: np.ndarray, h: float,
-               box: Box, rtol: float = 1e-8, atol: float = 1e-10) -> np.ndarray:
+               box: Box, prev: np.ndarray, rtol: float = 1e-8,
+               atol: float = 1e-10) -> np.ndarray:
     """Adaptive Dormand–Prince RK45 (``solve_ivp``, the analogue of MATLAB's ode45) over one
     sample interval [t_k, t_k + h].
 
     Integrating interval by interval keeps the piecewise-constant waypoint twists from putting
     discontinuities inside a step. Position limits enter as the rate bound θ̇ ≤ γ(q_max − θ)/h,
     a barrier under which the exact flow never reaches a limit; the result is clipped against
-    the integrator's round-off.
+    the integrator's round-off. The first evaluation, at (t_k, θ_k), has θ̇_prev = ``prev``
+    (the stored rate); every later one θ̇_prev = that first rate.
     """
     failure: list[QprrError] = []
+    first: list[np.ndarray] = []
 
     def rhs(tt: float, x: np.ndarray) -> np.ndarray:
         if box is not None:
             x = np.clip(x, box[0], box[1])
         try:
-            return rate(tt, x, h, k)
+            out = rate(tt, x, h, k, first[0] if first else prev)
+            if not first:
+                first.append(out)
+            return out
         except QprrError as err:
             failure.append(err)
             raise

@@ -54,6 +54,7 @@ class Robot:
         home_source: Where ``home`` came from (keyframe, custom numeric, argument, zeros).
         q_min, q_max: Joint position limits, shape (n,) (±inf for unlimited joints).
         qdot_max: Joint velocity limits, shape (n,) (inf when the model gives none).
+        qddot_max: Acceleration limits (n,) of the custom numeric ``qprr_qddot_max`` or None.
         torque_max: Torque limits per joint, shape (n,) (inf when unlimited): see
             :func:`qprr.model_info.torque_limits`.
         kp, kd: Default PD gains for tracking, shape (n,): ``qprr_kp``/``qprr_kd`` numerics,
@@ -84,6 +85,7 @@ class Robot:
     q_min: np.ndarray = field(init=False, repr=False)
     q_max: np.ndarray = field(init=False, repr=False)
     qdot_max: np.ndarray = field(init=False, repr=False)
+    qddot_max: np.ndarray | None = field(init=False, repr=False)
     torque_max: np.ndarray = field(init=False, repr=False)
     kp: np.ndarray = field(init=False, repr=False)
     kd: np.ndarray = field(init=False, repr=False)
@@ -123,7 +125,7 @@ class Robot:
         self.q_min = np.where(limited, rng[:, 0], -np.inf)
         self.q_max = np.where(limited, rng[:, 1], np.inf)
         self._read_home()
-        self.qdot_max = self._read_qdot_max()
+        self.qdot_max, self.qddot_max = self._read_qdot_max(), self._numeric("qprr_qddot_max")
         self.torque_max = mi.torque_limits(m, ids)
         self._read_gains()
         self.data = mujoco.MjData(m)
@@ -163,13 +165,12 @@ class Robot:
             self.home = self.qpos_ref[self.qpos_adr].copy()
             self.home_source = f"keyframe {self.keyframe!r}"
         elif numeric is not None:
-            self.home = numeric
-            self.home_source = "custom numeric qprr_home"
+            self.home, self.home_source = numeric, "custom numeric qprr_home"
         else:
             lo = np.where(np.isfinite(self.q_min), self.q_min, -np.pi)
             hi = np.where(np.isfinite(self.q_max), self.q_max, np.pi)
-            self.home = np.clip(np.zeros(self.n), lo, hi)
-            self.home_source = "zeros clipped to the limits"
+            self.home, self.home_source = np.clip(np.zeros(self.n), lo, hi), "zeros clipped " \
+                "to the limits"
 
     def _read_qdot_max(self) -> np.ndarray:
         """Argument > ``qprr_qdot_max`` numeric > URDF ``<limit velocity>`` > inf."""

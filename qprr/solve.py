@@ -89,8 +89,17 @@ def solve(
     tolerance: float | None = None,
     fallback: bool = True,
     preserve_direction: bool = False,
+    qdot_pref: ArrayLike | None = None,
+    qdot_prev: ArrayLike | None = None,
 ) -> Solution:
     """Joint rates θ̇ = J^† ξ of a variant, solved as its QP and checked against its closed form.
+
+    With a preferred rate z (``qdot_pref``) the objective becomes ‖ξ − Jθ̇‖² + ρ²‖θ̇ − z‖²_W for
+    the damped variants and min ‖θ̇ − z‖²_W s.t. Jθ̇ = ξ for MoorePenrose and Weighted, whose
+    minimizer (no bound active) is θ̇ = z + J^†(ξ − Jz) with the variant's J^† — for a redundant
+    arm and an exact J^†, θ̇ = J^†ξ + (I − J^†J)z: z moves only the null space of J. The kernel
+    solves it as the variant's own QP in u = θ̇ − z (:func:`qprr.secondary.shifted`); the box still
+    bounds θ̇ and the cross-check is the active-set one, on u.
 
     Args:
         J: Jacobian (m×n), body (g⁻¹ġ = Jθ̇) or spatial (ġg⁻¹ = Jθ̇), rows (v, ω).
@@ -113,6 +122,10 @@ def solve(
             α ∈ [0, 1] with Jθ̇ = αξ inside the bounds, then the least-norm (‖θ̇‖_W) θ̇ among
             those (:mod:`qprr.direction`); ``Solution.scale`` = α. MoorePenrose and Weighted
             on a square or fat J only (InputError otherwise).
+        qdot_pref: Preferred rate z (n,) (None: z = 0, the plain variant); see above.
+        qdot_prev: The previous step's rate θ̇_prev (n,), for the constraints that bound the
+            change of rate: with ``JointLimits(..., qddot_max=a)`` also |θ̇ − θ̇_prev| ≤ a·dt
+            (q and dt are then needed). None: no such bound.
 
     Returns:
         The checked :class:`~qprr.solution.Solution`.
@@ -120,7 +133,9 @@ def solve(
     Raises:
         InputError: Malformed J, ξ, q, dt, limits, weights or options.
         SingularJacobianError: J lost rank for MoorePenrose or Weighted.
-        InfeasibleError: q outside its limits, or no θ̇ meets Jθ̇ = ξ within the bounds.
+        InfeasibleError: q outside its limits, the acceleration bound leaves a joint no rate
+            within its other bounds (the error names it), or no θ̇ meets Jθ̇ = ξ within the
+            bounds.
         SolverError: The backend is missing, or it and the fallbacks failed.
         CrossCheckError: The QP answer disagrees with the closed form (or the check cannot
             decide).
@@ -135,14 +150,16 @@ def solve(
         dt = check_positive(dt, "dt", "s")
     if q is not None:
         q = check_vector(q, n, "q")
+    z = None if qdot_pref is None else check_vector(qdot_pref, n, "qdot_pref", bounded=True)
+    prev = None if qdot_prev is None else check_vector(qdot_prev, n, "qdot_prev", bounded=True)
     constraints = as_constraints(limits, n)
     variant.validate(J)
     check_preserve_direction(preserve_direction, variant, J.shape)
     kernel = Kernel(variant, constraints, shared_backend(solver), n, cross_check=cross_check,
                     tolerance=tolerance, fallback=bool(fallback),
                     preserve_direction=preserve_direction)
-    lb, ub = kernel.box(q, dt)
-    return kernel.solve_checked(J, xi, lb, ub)
+    lb, ub = kernel.box(q, dt, qdot_prev=prev)
+    return kernel.solve_checked(J, xi, lb, ub, z)
 
 
 def checked_solve(J: np.ndarray, xi: np.ndarray, variant: Variant, backend: Backend,

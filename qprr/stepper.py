@@ -32,6 +32,7 @@ from qprr.direction import check_preserve_direction
 from qprr.errors import CrossCheckError, InputError, QprrError
 from qprr.kernel import Kernel, as_constraints, euler
 from qprr.robot import Robot
+from qprr.secondary import check_secondary, preferred_rate
 from qprr.solution import Solution, Solutions
 from qprr.solve import check_tolerance, check_variant
 from qprr.validation import (
@@ -39,6 +40,7 @@ from qprr.validation import (
     check_choice,
     check_frame,
     check_positive,
+    check_scalar,
     check_vector,
     finite_array,
 )
@@ -67,6 +69,8 @@ class Stepper:
         fallback: The failure policy, as in :func:`qprr.solve`.
         preserve_direction: Keep Jθ̇ parallel to ξ and scale it down (Jθ̇ = αξ, α ∈ [0, 1]
             the largest the bounds allow, ``Solution.scale``), as in :func:`qprr.solve`.
+        secondary: :class:`qprr.Posture` or (t, θ) ↦ z, every step's ``qdot_pref`` (or None).
+        qdot0: θ̇ before the first step (default 0), carried as :attr:`qdot_prev` by step/run.
 
     A Stepper holds one native solver model and one Jacobian buffer, and computes kinematics in
     the robot's ``MjData``: use one per trajectory, and give each thread its own Stepper and
@@ -90,6 +94,8 @@ class Stepper:
         tolerance: float | None = None,
         fallback: bool = True,
         preserve_direction: bool = False,
+        secondary: Any = None,
+        qdot0: Any = None,
     ) -> None:
         variant = check_variant(variant)
         self.frame = check_frame(frame)
@@ -105,6 +111,9 @@ class Stepper:
                              fallback=bool(fallback), preserve_direction=preserve_direction)
         self._J = np.zeros((6, robot.n))
         check_preserve_direction(preserve_direction, variant, self._J.shape)
+        self.secondary = check_secondary(secondary, robot.n)
+        self.qdot_prev = np.zeros(robot.n) if qdot0 is None else check_vector(
+            qdot0, robot.n, "qdot0", bounded=True)
         # The weights must fit n (and m = 6): checked here, once, as are all the damped variants'
         # checks. MoorePenrose and Weighted also test J's rank, on every call.
         variant.joint_weight(robot.n)
@@ -128,15 +137,17 @@ class Stepper:
         return self.robot.last_pose()
 
     def solve(self, J: np.ndarray, xi: np.ndarray, q: np.ndarray | None = None,
-              dt: float | None = None) -> Solution:
+              dt: float | None = None, *, qdot_pref: np.ndarray | None = None,
+              qdot_prev: np.ndarray | None = None) -> Solution:
         """θ̇ = J^† ξ for a given Jacobian: ``qprr.solve(J, xi, variant, limits=..., q=q,
-        dt=dt, ...)`` with this stepper's settings and kept solver model.
+        dt=dt, qdot_pref=..., qdot_prev=...)`` with this stepper's settings and solver model.
 
         Args:
             J: Jacobian (6×n) in the stepper's frame (body J^b or spatial J^s), rows (v, ω).
             xi: Twist (6,) in the same frame, ordered (v, ω).
             q: Configuration (n,); needed with position limits.
             dt: Step (s); default the stepper's.
+            qdot_pref, qdot_prev: Preferred and previous rates (n,), as in :func:`qprr.solve`.
 
         Raises:
             InputError, InfeasibleError, SingularJacobianError, SolverError, CrossCheckError:
@@ -148,17 +159,22 @@ class Stepper:
                 raise InputError("J", f"expected shape {self._J.shape}, got {J.shape}.")
             if not math.isfinite(J.sum()):
                 raise InputError("J", "contains NaN or inf (or overflows).")
-        return self._solve(J, xi, None if q is None else self._check_q(q), self._step(dt))
+        return self._solve(J, xi, None if q is None else self._check_q(q), self._step(dt),
+                           self._check_rate(qdot_pref, "qdot_pref"),
+                           self._check_rate(qdot_prev, "qdot_prev"))
 
-    def rates(self, q: np.ndarray, xi: np.ndarray, dt: float | None = None) -> Solution:
-        """θ̇ = J^†(θ) ξ at configuration q: the Jacobian, the QP and its cross-check."""
+    def rates(self, q: np.ndarray, xi: np.ndarray, dt: float | None = None, *,
+              t: float = 0.0) -> Solution:
+        """θ̇ = J^†(θ) ξ at q: Jacobian, QP (``secondary`` at t; no θ̇_prev) and cross-check."""
         q = self._check_q(q)
         self.robot.jacobian_into(q, self._J, self.frame)
-        return self._solve(self._J, xi, q, self._step(dt))
+        return self._solve(self._J, xi, q, self._step(dt),
+                           preferred_rate(self.secondary, t, q, self.robot.n))
 
-    def step(self, q: np.ndarray, xi: np.ndarray,
-             dt: float | None = None) -> tuple[np.ndarray, Solution]:
-        """One Euler step θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k (the notes' first-order scheme).
+    def step(self, q: np.ndarray, xi: np.ndarray, dt: float | None = None, *,
+             t: float = 0.0) -> tuple[np.ndarray, Solution]:
+        """One Euler step θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k (the notes' first-order scheme), with
+        ``secondary`` at (t, θ_k) and θ̇_prev = :attr:`qdot_prev` (then set to this step's).
 
         Returns:
             ``(q_next, solution)``.
@@ -168,17 +184,26 @@ class Stepper:
             raise InputError("dt", "a step needs dt: pass it here or to Stepper(...).")
         q = self._check_q(q)
         self.robot.jacobian_into(q, self._J, self.frame)
-        sol = self._solve(self._J, xi, q, h)
+        z = preferred_rate(self.secondary, t, q, self.robot.n)
+        sol = self._solve(self._J, xi, q, h, z, self.qdot_prev)
+        self.qdot_prev = sol.qdot
         return euler(q, h, sol.qdot), sol
 
-    def _solve(self, J: np.ndarray, xi: np.ndarray, q: np.ndarray | None,
-               h: float | None) -> Solution:
-        """The checked QP for a checked J, q and h (ξ is checked here)."""
+    def _solve(self, J: np.ndarray, xi: np.ndarray, q: np.ndarray | None, h: float | None,
+               z: np.ndarray | None = None, prev: np.ndarray | None = None) -> Solution:
+        """The checked QP for a checked J, q, h, z and θ̇_prev (ξ is checked here)."""
         xi = self._check_twist(xi)
         if self._validate_each_call:
             self.variant.validate(J)
-        lb, ub = self.kernel.box(q, h)
-        return self.kernel.solve_checked(J, xi, lb, ub)
+        lb, ub = self.kernel.box(q, h, qdot_prev=prev)
+        return self.kernel.solve_checked(J, xi, lb, ub, z)
+
+    def _check_rate(self, v: Any, name: str) -> np.ndarray | None:
+        """A finite rate vector (n,), or None (a finite float64 (n,) array as it is)."""
+        if v is None or (type(v) is np.ndarray and v.dtype == np.float64
+                         and v.shape == (self.robot.n,) and math.isfinite(v.sum())):
+            return v
+        return check_vector(v, self.robot.n, name, bounded=True)
 
     def _check_twist(self, xi: Any) -> np.ndarray:
         if type(xi) is np.ndarray and xi.dtype == np.float64 and xi.shape == (6,) \
@@ -186,8 +211,9 @@ class Stepper:
             return xi
         return check_vector(xi, 6, "xi", bounded=True)
 
-    def run(self, q0: np.ndarray, xi: np.ndarray,
-            dt: float | None = None) -> tuple[np.ndarray, Solutions]:
+    def run(self, q0: np.ndarray, xi: np.ndarray, dt: float | None = None, *,
+            t0: float = 0.0, qdot0: np.ndarray | None = None
+            ) -> tuple[np.ndarray, Solutions]:
         """K Euler steps θ_{k+1} = θ_k + Δt J^†(θ_k) ξ_k from q0 for the twists ξ_0 … ξ_{K−1},
         with the cross-checks against the closed form done together, :data:`CHECK_CHUNK` steps
         at a time (:func:`qprr.cross_check.cross_check`; the rows without an active bound share
@@ -198,6 +224,8 @@ class Stepper:
             q0: Initial configuration (n,).
             xi: Twists (K×6) in the stepper's frame, ordered (v, ω).
             dt: Step (s); default the stepper's.
+            t0: Time of θ_0: step k's ``secondary`` is evaluated at t0 + kΔt.
+            qdot0: θ̇_prev of the first step (default :attr:`qdot_prev`, then the last step's).
 
         Returns:
             ``(q, solutions)``: the configurations θ_0 … θ_K ((K+1)×n) and the K checked
@@ -212,13 +240,19 @@ class Stepper:
         h = self._step(dt)
         if h is None:
             raise InputError("dt", "a run needs dt: pass it here or to Stepper(...).")
-        return self._many(self.robot.check_q(q0, "q0"), self._check_twists(xi), h, True)
+        xi, t0 = self._check_twists(xi), check_scalar(t0, "t0", unit="s")
+        return self._many(self.robot.check_q(q0, "q0"), xi, h, True, t0 + h * np.arange(len(xi)),
+                          self.qdot_prev if qdot0 is None else self._check_rate(qdot0, "qdot0"))
 
-    def rates_at(self, q: np.ndarray, xi: np.ndarray,
-                 dt: float | np.ndarray | None = None) -> Solutions:
+    def rates_at(self, q: np.ndarray, xi: np.ndarray, dt: float | np.ndarray | None = None,
+                 *, t: np.ndarray | None = None, qdot0: np.ndarray | None = None
+                 ) -> Solutions:
         """θ̇_k = J^†(θ_k) ξ_k at K given configurations (K×n) with twists (K×6), each
         cross-checked, the checks done together as in :meth:`run`. The box of row k is that of
         θ_k and dt, or of dt[k] when dt is an array of K steps.
+
+        ``t`` (K,): the rows' times for ``secondary`` (default 0). ``qdot0`` chains the rows:
+        θ̇_prev of row 0 is qdot0, that of row k row k − 1's answer (None: no θ̇_prev).
 
         Raises:
             QprrError: As :meth:`run`, with ``err.partial = solutions.head(k)``.
@@ -228,12 +262,14 @@ class Stepper:
         if q.shape != (len(xi), self.robot.n):
             raise InputError("q", f"expected shape ({len(xi)}, {self.robot.n}) for "
                                   f"{len(xi)} twists, got {q.shape}.")
+        times = None if t is None else finite_array(t, "t", shape=(len(xi),))
+        prev = self._check_rate(qdot0, "qdot0")
         if dt is not None and np.ndim(dt) == 1:
             h = finite_array(dt, "dt")
             if h.shape != (len(xi),) or not (h > 0.0).all():
                 raise InputError("dt", f"expected {len(xi)} steps > 0, got {dt!r}.")
-            return self._many(q, xi, h, False)[1]
-        return self._many(q, xi, self._step(dt), False)[1]
+            return self._many(q, xi, h, False, times, prev)[1]
+        return self._many(q, xi, self._step(dt), False, times, prev)[1]
 
     def _check_twists(self, xi: Any) -> np.ndarray:
         xi = finite_array(xi, "xi", ndim=2, bounded=True)
@@ -242,13 +278,17 @@ class Stepper:
         return cast(np.ndarray, xi)
 
     def _many(self, q: np.ndarray, xi: np.ndarray, h: float | np.ndarray | None,
-              chained: bool) -> tuple[np.ndarray, Solutions]:
+              chained: bool, times: np.ndarray | None = None,
+              prev0: np.ndarray | None = None) -> tuple[np.ndarray, Solutions]:
         """The loop of :meth:`run` (chained: q is θ_0) and :meth:`rates_at` (q is K×n), checked
         :data:`CHECK_CHUNK` steps at a time; a step whose answer fails (refused, or failing its
-        check) gets the kernel's failure policy, and a run goes on from the answer it gives."""
+        check) gets the kernel's failure policy, and a run goes on from the answer it gives.
+        ``times``, ``prev0``: the rows' times for ``secondary`` (None: 0), row 0's θ̇_prev."""
         K, n = len(xi), self.robot.n
         kernel, robot, frame = self.kernel, self.robot, self.frame
         X = np.empty((K, n))
+        Z = None if self.secondary is None else np.empty((K, n))  # the preferred rates
+        z, times = None, np.zeros(K) if times is None else times
         Q = np.empty((K + 1, n)) if chained else q
         rows = DeferredChecks(kernel, 6, n, max(1, min(K, CHECK_CHUNK)))
         if chained:
@@ -266,9 +306,12 @@ class Stepper:
                 J = rows.J[k - c0]
                 robot.jacobian_into(qk, J, frame)
                 try:
+                    if Z is not None:
+                        z = Z[k] = preferred_rate(self.secondary, float(times[k]), qk, n)
                     if self._validate_each_call:
                         self.variant.validate(J)
-                    X[k] = rows.solve(J, xi[k], qk, hk, k)
+                    prev = None if prev0 is None else (prev0 if k == 0 else X[k - 1])
+                    X[k] = rows.solve(J, xi[k], qk, hk, k, z, prev)
                 except QprrError as err:
                     failure, c1 = err, k
                     break
@@ -276,16 +319,19 @@ class Stepper:
                     # chained: run() passes a float h (None is refused there)
                     Q[k + 1] = euler(qk, hk, X[k])  # type: ignore[arg-type]
             part, chk = rows.check()
-            c0, part, redo = self._mend(part, chk, rows, xi, c0, c1)
+            c0, part, redo = self._mend(part, chk, rows, xi, c0, c1, Z)
             rows.clear()
             parts.append(part)
             if isinstance(redo, QprrError):
                 failure = redo
             elif redo is not None:  # the run goes on from the mended step
                 failure = None  # (a later failure came from the steps this one discarded)
+                X[c0 - 1] = redo  # (the next row's θ̇_prev)
                 if chained:
-                    Q[c0] = euler(Q[c0 - 1], self._h(steps, h, c0 - 1), redo)
+                    Q[c0] = euler(Q[c0 - 1], cast(float, h), redo)  # (chained: a float h)
         sols = Solutions.concatenate(parts) if parts else rows.check()[0]
+        if chained and len(sols):  # (run: the next step's θ̇_prev)
+            self.qdot_prev = sols.qdot[-1].copy()
         if failure is not None:
             k = len(sols)
             failure.step = k
@@ -293,12 +339,9 @@ class Stepper:
             raise failure
         return Q, sols
 
-    @staticmethod
-    def _h(steps: np.ndarray | None, h: Any, k: int) -> float:
-        return float(steps[k]) if steps is not None else h
-
     def _mend(self, part: Solutions, chk: Check | None, rows: DeferredChecks, xi: np.ndarray,
-              c0: int, c1: int) -> tuple[int, Solutions, np.ndarray | QprrError | None]:
+              c0: int, c1: int, Z: np.ndarray | None = None
+              ) -> tuple[int, Solutions, np.ndarray | QprrError | None]:
         """The rows of a checked chunk up to its first failing row, that row mended by the
         failure policy: ``(next row, rows, θ̇ of the mended row or the error or None)``. With
         policy "warn" a row the policy cannot mend is warned about and kept."""
@@ -311,7 +354,8 @@ class Stepper:
             if not isinstance(err, CrossCheckError):
                 return k, part.head(int(i)), err
             try:
-                sol = self.kernel.fall_back(rows.J[i], xi[k], lb, ub, err)
+                sol = self.kernel.fall_back(rows.J[i], xi[k], lb, ub, err,
+                                            None if Z is None else Z[k])
             except QprrError:
                 if self.cross_check == "raise":
                     return k, part.head(int(i)), err
