@@ -60,6 +60,8 @@ nav:
       - Adaptive damping: guide/adaptive_damping.md
       - Direction-preserving limits: guide/preserve_direction.md
       - Strict task priority: guide/priority.md
+      - Null-space preferences: guide/nullspace.md
+      - Acceleration limits: guide/acceleration.md
       - Benchmarks and solver comparison: guide/benchmarks.md
       - Extending qprr: guide/extending.md
   - QP backends: solvers.md
@@ -83,6 +85,7 @@ nav:
       - qprr.solution: api/solution.md
       - qprr.solve: api/solve.md
       - qprr.stepper: api/stepper.md
+      - qprr.secondary: api/secondary.md
       - qprr.paths: api/paths.md
       - qprr.timing: api/timing.md
       - qprr.waypoints: api/waypoints.md
