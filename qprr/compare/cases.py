@@ -10,6 +10,7 @@ import numpy as np
 from qprr import (
     Damped,
     JointLimits,
+    Posture,
     Robot,
     Variant,
     resolved_rate,
@@ -64,6 +65,9 @@ class Case:
     q_max: np.ndarray
     qdot_max: np.ndarray
     joint_names: tuple[str, ...]
+    qdot_pref: np.ndarray | None = None  # the preferred rate z (kind "preference")
+    qdot_prev: np.ndarray | None = None  # θ̇_prev (kind "acceleration") ...
+    qddot_max: np.ndarray | None = None  # ... and the acceleration limits of its limit modes
 
     @property
     def name(self) -> str:
@@ -85,11 +89,12 @@ def build_cases(config: CompareConfig) -> list[Case]:
                       qdot_max=robot.qdot_max.copy(), joint_names=tuple(robot.joint_names))
 
         def add(kind: str, index: int, label: str, q: np.ndarray, xi: np.ndarray,
-                robot: Robot = robot, name: str = name, common: dict[str, Any] = common) -> None:
+                robot: Robot = robot, name: str = name, common: dict[str, Any] = common,
+                **extra: Any) -> None:
             J = robot.fk_jacobian(q)[1]
             cases.append(Case(robot=name, kind=kind, index=index, label=label, J=J,
                               xi=np.asarray(xi, dtype=float), q=np.asarray(q, dtype=float),
-                              **common))
+                              **common, **extra))
 
         if config.n_trajectory > 0 and _wanted(config, f"{name}/trajectory/"):
             path = demo_path(robot, config.path_scale)
@@ -113,6 +118,21 @@ def build_cases(config: CompareConfig) -> list[Case]:
             if robot.n < 6:  # a tall J: a task it can follow
                 twist = robot.fk_jacobian(q)[1] @ u * 0.3
             add("random", i, str(i), q, twist)
+        for kind, count in (("preference", config.n_preference),
+                            ("acceleration", config.n_acceleration)):
+            for i in range(count):
+                q = lo + (hi - lo) * (0.1 + 0.8 * rng.random(robot.n))
+                J = robot.fk_jacobian(q)[1]
+                twist = (J @ rng.normal(size=robot.n) * 0.3 if robot.n < 6 else
+                         np.concatenate([0.1 * rng.normal(size=3), 0.3 * rng.normal(size=3)]))
+                if kind == "preference":  # a posture preference z = q_home − q
+                    add(kind, i, str(i), q, twist, qdot_pref=Posture(robot.home)(0.0, q))
+                    continue
+                # From rest (θ̇_prev = 0: the box keeps 0, so the damped variants stay
+                # feasible) with q̈_max·dt half the largest damped rate: the bound binds.
+                x0 = Damped(rho=config.rho).closed_form(J, twist)
+                a = np.full(robot.n, 0.5 * float(np.abs(x0).max()) / config.dt)
+                add(kind, i, str(i), q, twist, qdot_prev=np.zeros(robot.n), qddot_max=a)
         if config.singular:
             for i, (label, q) in enumerate(SINGULAR_CONFIGURATIONS.get(name, [])):
                 q = np.asarray(q, dtype=float)
@@ -143,9 +163,10 @@ def make_limits(case: Case, mode: str, config: CompareConfig) -> Any:
     if mode in LIMIT_FACTORIES:
         return LIMIT_FACTORIES[mode](case, config)
     names = list(case.joint_names)
+    acc = case.qddot_max
     if mode == "robot":
         qd = case.qdot_max if np.any(np.isfinite(case.qdot_max)) else None
-        return JointLimits(case.q_min, case.q_max, qd, names=names)
+        return JointLimits(case.q_min, case.q_max, qd, names=names, qddot_max=acc)
     # Rates to bound: the damped solution of the case (finite at any configuration).
     x0 = Damped(rho=config.rho).closed_form(case.J, case.xi)
     order = np.argsort(-np.abs(x0), kind="stable")
@@ -153,7 +174,7 @@ def make_limits(case: Case, mode: str, config: CompareConfig) -> Any:
         qd = case.qdot_max.copy()
         for j in order[:config.n_tight]:
             qd[j] = max(config.tight_fraction * abs(x0[j]), 1e-6)
-        return JointLimits(case.q_min, case.q_max, qd, names=names)
+        return JointLimits(case.q_min, case.q_max, qd, names=names, qddot_max=acc)
     if mode == "near_position":
         gain = 0.95
         q_min, q_max = case.q_min.copy(), case.q_max.copy()
@@ -164,5 +185,5 @@ def make_limits(case: Case, mode: str, config: CompareConfig) -> Any:
             else:
                 q_min[j] = case.q[j] - gap
         qd = case.qdot_max if np.any(np.isfinite(case.qdot_max)) else None
-        return JointLimits(q_min, q_max, qd, gain=gain, names=names)
+        return JointLimits(q_min, q_max, qd, gain=gain, names=names, qddot_max=acc)
     raise InputError("limits", f"expected one of {LIMIT_MODES}, got {mode!r}.")

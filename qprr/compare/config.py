@@ -50,7 +50,7 @@ def register_limits(name: str, factory: Callable[..., Any]) -> Callable[..., Any
         raise InputError("name", f"a new limit mode needs a new name, got {name!r}.")
     LIMIT_FACTORIES[name] = factory
     return factory
-KINDS: tuple[str, ...] = ("trajectory", "random", "singular")
+KINDS: tuple[str, ...] = ("trajectory", "random", "singular", "preference", "acceleration")
 
 #: Condition bound below which a problem is well posed: a backend that refuses one (a
 #: SolverError, or a failed cross-check) counts as a refusal in the report.
@@ -79,6 +79,11 @@ class CompareConfig:
         robots: Shipped robot names.
         n_trajectory: Cases sampled along a resolved-rate trajectory per robot.
         n_random: Random configurations per robot.
+        n_preference: Random configurations per robot solved with a preferred rate
+            (``qdot_pref`` = q_home − q, kind "preference").
+        n_acceleration: Random configurations per robot started from rest (``qdot_prev`` = 0)
+            under acceleration limits that bind (``qddot_max``·dt half the largest damped rate,
+            in every limit mode but "none"; kind "acceleration").
         singular: Include :data:`~qprr.compare.SINGULAR_CONFIGURATIONS`.
         rho: Damping ρ of the damped variants (ρ_max of ``adaptive_damped``, whose threshold
             is 2ρ).
@@ -121,6 +126,8 @@ class CompareConfig:
     robots: tuple[str, ...] = ("panda", "ur5e", "planar3r")
     n_trajectory: int = 6
     n_random: int = 6
+    n_preference: int = 2
+    n_acceleration: int = 2
     singular: bool = True
     rho: float = 0.05
     preserve_direction: bool = True
@@ -155,8 +162,10 @@ class CompareConfig:
             robots=("panda", "ur5e", "planar3r"), n_trajectory=1, n_random=1, path_scale=0.25,
             trajectory_dt=0.1, trajectory_integrator="euler",
             trajectory_levels=("default", "accurate"),
+            n_preference=1, n_acceleration=1,
             only=("panda/trajectory/0", "panda/random/0", "panda/singular/wrist",
-                  "ur5e/singular/wrist", "planar3r/random/0", "panda/priority/"))
+                  "ur5e/singular/wrist", "planar3r/random/0", "panda/priority/",
+                  "panda/preference/0", "ur5e/acceleration/0"))
         base.update(kwargs)
         return cls(**base)
 

@@ -91,7 +91,8 @@ def _reference(case: Case, variant: Variant, limits: JointLimits | None, dt: flo
         try:
             sol = solve(case.J, case.xi, variant, limits=limits, q=case.q, dt=dt,
                         solver=QpsolversBackend(exact[0], {}), cross_check="warn",
-                        preserve_direction=preserve_direction)
+                        preserve_direction=preserve_direction,
+                        qdot_pref=case.qdot_pref, qdot_prev=case.qdot_prev)
         except SingularJacobianError as err:
             return _Reference("singular", note=str(err))
         except InfeasibleError as err:
@@ -172,7 +173,8 @@ def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
         try:
             sol = solve(case.J, case.xi, variant, limits=limits, q=case.q, dt=config.dt,
                         solver=rec, cross_check="warn", fallback=False,
-                        preserve_direction=preserve_direction)
+                        preserve_direction=preserve_direction,
+                        qdot_pref=case.qdot_pref, qdot_prev=case.qdot_prev)
             status, message = "solved", ""
         except SingularJacobianError as err:
             status, message = "singular", str(err)
@@ -188,7 +190,7 @@ def qp_row(case: Case, variant: Variant, variant_name: str, mode: str,
     if sol is not None:
         row.update(rho=sol.rho, scale=sol.scale)
     if sol is not None and rec.problem is not None and rec.result is not None:
-        _describe(row, sol, rec, ref, caught)
+        _describe(row, sol, rec, ref, caught, case.qdot_pref)
     row["refused"] = is_refusal(row)
     if row["refused"]:
         row["fallback"] = _default_policy(case, variant, limits, backend, config,
@@ -203,23 +205,26 @@ def _default_policy(case: Case, variant: Variant, limits: JointLimits | None,
     backend whose answer passed (``qprr.Solution.solver``), or ``"refused"``."""
     try:
         sol = solve(case.J, case.xi, variant, limits=limits, q=case.q, dt=config.dt,
-                    solver=backend, preserve_direction=preserve_direction)
+                    solver=backend, preserve_direction=preserve_direction,
+                    qdot_pref=case.qdot_pref, qdot_prev=case.qdot_prev)
     except QprrError:
         return "refused"
     return sol.solver if sol.fallback is not None else ""
 
 
 def _describe(row: dict[str, Any], sol: Solution, rec: _Recorder, ref: _Reference,
-              caught: list[warnings.WarningMessage]) -> None:
+              caught: list[warnings.WarningMessage], z: np.ndarray | None = None) -> None:
     """Fill in what a solved call tells: qpbenchmark's metrics, the cross-check, the error
-    against the reference and the fallback that answered, if any."""
+    against the reference and the fallback that answered, if any. With a preferred rate z the
+    backend saw the problem in u = θ̇ − z: its metrics are of u."""
     assert rec.problem is not None and rec.result is not None
     warned = [str(w.message) for w in caught if issubclass(w.category, CrossCheckWarning)]
     x = sol.qdot
     P, q, A, b, lb, ub = rec.problem
     extras = rec.result.extras or {}
     try:
-        primal, dual, gap, source = qp_metrics(P, q, A, b, lb, ub, x, extras.get("y"),
+        primal, dual, gap, source = qp_metrics(P, q, A, b, lb, ub,
+                                               x if z is None else x - z, extras.get("y"),
                                                extras.get("z_box"), sol.active)
     except Exception as err:  # never let a metric crash the sweep
         primal = dual = gap = math.inf
@@ -253,10 +258,11 @@ def case_rows(case: Case, config: CompareConfig) -> list[dict[str, Any]]:
         for mode in config.limits:
             limits = make_limits(case, mode, config)
             # preserve_direction: the equality-constrained variants, with a box, on m ≤ n,
-            # off the near-singular cases (see CompareConfig.preserve_direction)
+            # off the near-singular cases (see CompareConfig.preserve_direction) and off the
+            # preference cases (a preferred rate with preserve_direction is not defined)
             directions = [False] + [True] * (config.preserve_direction and limits is not None
                                              and variant.equality_constrained
-                                             and case.kind != "singular"
+                                             and case.kind not in ("singular", "preference")
                                              and case.J.shape[0] <= case.J.shape[1])
             for pd in directions:
                 ref = _reference(case, variant, limits, config.dt, pd)
