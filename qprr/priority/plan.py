@@ -58,9 +58,11 @@ class PriorityField:
         g, J = self.robot.fk_jacobian(q, "body")
         return check_tasks([task.evaluate(t, q, g, J) for task in self.tasks], self.robot.n)
 
-    def __call__(self, t: float, q: np.ndarray, dt: float, k: int) -> PrioritySolution:
-        """The checked hierarchy at time t (segment k), configuration q, step dt."""
-        lb, ub = self.hierarchy.box(q, dt)
+    def __call__(self, t: float, q: np.ndarray, dt: float, k: int,
+                 qdot_prev: np.ndarray | None = None) -> PrioritySolution:
+        """The checked hierarchy at time t (segment k), configuration q, step dt, with the
+        previous rate ``qdot_prev`` the integrators carry (for acceleration limits)."""
+        lb, ub = self.hierarchy.box(q, dt, qdot_prev)
         return self.hierarchy.solve(self.levels(t, q), lb, ub)
 
 

@@ -156,10 +156,10 @@ class Hierarchy:
         """The relative tolerance in force."""
         return self.backend.tolerance if self.tolerance is None else self.tolerance
 
-    def box(self, q: np.ndarray | None, dt: float | None
+    def box(self, q: np.ndarray | None, dt: float | None, qdot_prev: np.ndarray | None = None
             ) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """The box of every level at (q, dt) (:meth:`qprr.kernel.Kernel.box`)."""
-        return self.box_kernel.box(q, dt)
+        """The box of every level at (q, dt) and θ̇_prev (:meth:`qprr.kernel.Kernel.box`)."""
+        return self.box_kernel.box(q, dt, qdot_prev=qdot_prev)
 
     def solve(self, tasks: Tasks, lb: np.ndarray | None, ub: np.ndarray | None
               ) -> PrioritySolution:
