@@ -50,7 +50,7 @@ def test_without_qdot_prev_there_is_no_acceleration_bound() -> None:
     accel = qprr.JointLimits(np.full(7, -3.0), np.full(7, 3.0), 2.0, qddot_max=0.1)
     a = qprr.solve(J, xi, qprr.Damped(), limits=plain, q=np.zeros(7), dt=0.01)
     b = qprr.solve(J, xi, qprr.Damped(), limits=accel, q=np.zeros(7), dt=0.01)
-    np.testing.assert_array_equal(a.qdot, b.qdot)
+    np.testing.assert_allclose(a.qdot, b.qdot, atol=1e-12)  # (the same QP: round-off only)
     c = qprr.solve(J, xi, qprr.Damped(), limits=accel, q=np.zeros(7), dt=0.01,
                    qdot_prev=np.zeros(7))
     assert np.abs(c.qdot).max() <= 0.1 * 0.01 + SLACK
