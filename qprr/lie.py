@@ -282,9 +282,9 @@ def log_batch(g: np.ndarray) -> np.ndarray:
     small = theta < 1e-3
     safe = np.where(small, 1.0, theta)
     t2 = theta * theta
-    half = 0.5 * safe  # θ sin θ/(2(1 − cos θ)) = (θ/2) cot(θ/2), as in log
+    h = 0.5 * safe  # θ sin θ/(2(1 − cos θ)) = (θ/2) cot(θ/2), as in log
     d = np.where(small, 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0,
-                 (1.0 - half * np.cos(half) / np.sin(half)) / safe**2)
+                 (1.0 - h * np.cos(h) / np.sin(h)) / safe**2)
     W = skew_batch(w)
     Vinv = np.eye(3) - 0.5 * W + d[:, None, None] * (W @ W)
     out = np.empty((len(g), 6))
