@@ -147,7 +147,8 @@ class Stepper:
             xi: Twist (6,) in the same frame, ordered (v, ω).
             q: Configuration (n,); needed with position limits.
             dt: Step (s); default the stepper's.
-            qdot_pref, qdot_prev: Preferred and previous rates (n,), as in :func:`qprr.solve`.
+            qdot_pref: Preferred rates z (n,), as in :func:`qprr.solve`.
+            qdot_prev: Previous rates (n,) for acceleration limits, as in :func:`qprr.solve`.
 
         Raises:
             InputError, InfeasibleError, SingularJacobianError, SolverError, CrossCheckError:
