@@ -29,6 +29,13 @@ def test_models_are_mapped_into_the_package():
     assert qprr.robot.MODELS_DIR == models_dir() or "QPRR_MODELS" in os.environ
 
 
+def test_every_subpackage_is_listed():
+    """The package list is explicit: a new qprr/<sub>/ left out would be missing from the wheel
+    (an editable install would not notice)."""
+    found = {"qprr." + p.parent.name for p in (ROOT / "qprr").glob("*/__init__.py")}
+    assert found <= set(PROJECT["tool"]["setuptools"]["packages"]), found
+
+
 def test_no_models_is_an_error_not_an_empty_list(tmp_path):
     env = dict(os.environ, QPRR_MODELS=str(tmp_path), MPLBACKEND="Agg",
                PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
