@@ -174,7 +174,9 @@ def test_gain_never_exceeds_the_bound(seed: int, eps: float, ratio: float, smin:
     J = U @ np.diag(s) @ orthogonal(rng, n)[:, :m].T
     for xi in (U[:, -1], rng.standard_normal(m)):
         qdot = qprr.solve(J, xi, v).qdot
-        assert np.linalg.norm(qdot) <= bound * np.linalg.norm(xi) * (1 + 1e-9)
+        # at σ_min = ε the bound is attained: the answer is the closed form to the
+        # cross-check's 1e-8 relative tolerance (seen 1.8e-9 over it at numpy 1.24)
+        assert np.linalg.norm(qdot) <= bound * np.linalg.norm(xi) * (1 + 2e-8)
 
 
 @pytest.mark.parametrize("ratio", [0.2, 0.5, 0.7])

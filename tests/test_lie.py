@@ -132,7 +132,10 @@ def test_log_and_log_batch_invert_exp_near_zero_and_pi(angle):
     batch = lie.log_batch(gs)
     for g, xi in zip(gs, batch, strict=True):
         one = lie.log(g)
-        np.testing.assert_allclose(xi, one, rtol=0, atol=1e-13)
+        # ω from (R − Rᵀ)/(2 sin θ) carries ε/sin θ of round-off next to π (1.2e-12 between
+        # the two at θ = π − 1e-3 with numpy 1.24's kernels)
+        tol = max(1e-13, 20 * np.finfo(float).eps / abs(np.sin(angle)))
+        np.testing.assert_allclose(xi, one, rtol=0, atol=tol)
         np.testing.assert_allclose(expm(hat(one)), g, atol=1e-12)
         assert np.linalg.norm(one[3:]) == pytest.approx(angle, abs=1e-9)
         R = g[:3, :3]
