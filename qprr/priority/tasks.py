@@ -53,7 +53,15 @@ def _check_path(path: Any) -> Any:
     return path
 
 
-class PositionTask(Task):
+class _PathTask(Task):
+    """A task that follows a qprr path with a proportional correction of gain K ≥ 0 (1/s)."""
+
+    def __init__(self, path: Any, gain: float = 0.0) -> None:
+        self.path = _check_path(path)
+        self.gain = check_scalar(gain, "gain", low=0.0, unit="1/s")
+
+
+class PositionTask(_PathTask):
     """The end-effector origin follows p*(t): J = R J^b_v (3×n), ξ = ṗ*(t) + K(p* − p).
 
     Args:
@@ -62,10 +70,6 @@ class PositionTask(Task):
     """
 
     name = "position"
-
-    def __init__(self, path: Any, gain: float = 0.0) -> None:
-        self.path = _check_path(path)
-        self.gain = check_scalar(gain, "gain", low=0.0, unit="1/s")
 
     def evaluate(self, t: float, q: np.ndarray, g: np.ndarray,
                  J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -76,7 +80,7 @@ class PositionTask(Task):
         return g[:3, :3] @ J[:3], target
 
 
-class OrientationTask(Task):
+class OrientationTask(_PathTask):
     """The end-effector orientation follows R*(t): J = R J^b_ω (3×n, the spatial angular
     velocity), ξ = R*ω*_b + K·log(R*Rᵀ)^∨.
 
@@ -86,10 +90,6 @@ class OrientationTask(Task):
     """
 
     name = "orientation"
-
-    def __init__(self, path: Any, gain: float = 0.0) -> None:
-        self.path = _check_path(path)
-        self.gain = check_scalar(gain, "gain", low=0.0, unit="1/s")
 
     def evaluate(self, t: float, q: np.ndarray, g: np.ndarray,
                  J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
