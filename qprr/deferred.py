@@ -50,6 +50,9 @@ class DeferredChecks:
         self.preferred = False  # ... and whether any row has one
         self.B = None if not kernel.constraints else np.empty((size, 2, n))  # (lb, ub) rows
         self.tags = np.empty(size, dtype=np.intp)
+        # the rows as views made once (J_rows[i] may be passed back to solve as its J)
+        self._J_rows = list(self.J)
+        self._B_rows = None if self.B is None else list(self.B)
         self.fallback: list[str | None] = []
         self.count = 0
 
@@ -63,29 +66,34 @@ class DeferredChecks:
         """θ̇ of the variant's QP at (J, ξ) with the box of (q, h) (and θ̇_prev ``qdot_prev``),
         preferred rate ``z``, unchecked until the next :meth:`flush` (or :meth:`check`); the row
         carries ``tag`` (the integrator's step). J may be the row's own buffer
-        ``self.J[self.count]``. A refused solve gets the kernel's failure policy at once (its
+        ``self.row_J()``. A refused solve gets the kernel's failure policy at once (its
         answer is checked by the fallback)."""
         i = self.count
-        self.J[i] = J
+        if J is not self._J_rows[i]:
+            self.J[i] = J
         self.xi[i] = xi
         kernel = self.kernel
-        lb, ub = kernel.box(q, h, None if self.B is None else self.B[i], qdot_prev)
-        if z is None:
-            self.Z[i] = 0.0
-        else:
+        lb, ub = kernel.box(q, h, None if self.B is None else self._B_rows[i], qdot_prev)
+        if z is not None:
             self.Z[i], self.preferred = z, True
+        elif self.preferred:  # (a block's rows are zero until one has a preferred rate)
+            self.Z[i] = 0.0
         try:
-            result = kernel.solve(self.J[i], self.xi[i], lb, ub, z=z)
+            result = kernel.solve(J, xi, lb, ub, z=z)
             x, t, why = result.x, result.solve_time, None
             alpha = result.extras.get("scale", 1.0)
         except SolverError as err:
-            sol = kernel.fall_back(self.J[i], self.xi[i], lb, ub, err, z)
+            sol = kernel.fall_back(J, xi, lb, ub, err, z)
             x, t, why, alpha = sol.qdot, sol.solve_time, sol.fallback, sol.scale
         self.X[i], self.T[i], self.S[i], self.tags[i] = x, t, alpha, tag
         self.fallback.append(why)
         self.count = i + 1
-        out: np.ndarray = self.X[i].copy()
+        out: np.ndarray = x.copy()
         return out
+
+    def row_J(self) -> np.ndarray:
+        """The next row's Jacobian buffer (m×n): a Jacobian written into it is not copied."""
+        return self._J_rows[self.count]
 
     def check(self) -> tuple[Solutions, Check | None]:
         """The waiting rows as :class:`Solutions`, cross-checked together by the kernel
@@ -102,6 +110,8 @@ class DeferredChecks:
         """Empty the block."""
         self.count = 0
         self.fallback = []
+        if self.preferred:  # the rows without a preferred rate have z = 0
+            self.Z[...] = 0.0
         self.preferred = False
 
     def flush(self) -> tuple[Solutions, np.ndarray, int | None]:

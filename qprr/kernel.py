@@ -71,9 +71,14 @@ def as_constraints(limits: Any, n: int) -> list[Constraint]:
     return items
 
 
-def euler(q: np.ndarray, h: float, qdot: np.ndarray) -> np.ndarray:
-    """θ_{k+1} = θ_k + Δt θ̇_k (the notes' first-order update)."""
-    return q + h * qdot
+def euler(q: np.ndarray, h: float, qdot: np.ndarray,
+          out: np.ndarray | None = None) -> np.ndarray:
+    """θ_{k+1} = θ_k + Δt θ̇_k (the notes' first-order update), into ``out`` when given."""
+    if out is None:
+        return q + h * qdot
+    np.multiply(qdot, h, out=out)
+    np.add(out, q, out=out)
+    return out
 
 
 class Kernel:
@@ -105,6 +110,7 @@ class Kernel:
         self.bounded = not constraints or any(c.bounded for c in constraints)
         #: The constraints that read θ̇_prev (the others are not passed it).
         self.uses_qdot_prev = [c.uses_qdot_prev for c in constraints]
+        self._rest = constraints[1:]  # (box: the constraints after the first)
         self._fallbacks: dict[str, Backend] = {}
         self._P, self._q = np.empty((n, n)), np.empty(n)  # the QP's buffers, kept
 
@@ -123,7 +129,7 @@ class Kernel:
         when given; (None, None) without constraints."""
         if not self.constraints:
             return None, None
-        first, *rest = self.constraints
+        first, rest = self.constraints[0], self._rest
         prev = qdot_prev if self.uses_qdot_prev[0] else None
         if q is None or dt is None:
             # raises the InputError that says what is missing
@@ -375,7 +381,10 @@ def _equilibrated(qp: QP) -> QP:
 
 def _within(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
     """SolverError when x lies beyond its box by more than :data:`BOUND_SLACK`."""
-    if (lb <= x).all() and (x <= ub).all():
+    # Within BOUND_SLACK of both bounds: within every joint's slack (it is at least that).
+    # (Python's min/max of lists: cheaper than numpy's reductions at n ≈ 7, and this runs
+    # after every solve; x is finite, lb ≤ ub.)
+    if min((x - lb).tolist()) >= -BOUND_SLACK and max((x - ub).tolist()) <= BOUND_SLACK:
         return
     over = np.maximum(lb - x, x - ub)
     limit = BOUND_SLACK * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))

@@ -297,28 +297,33 @@ class Stepper:
         steps = h if isinstance(h, np.ndarray) else None  # one step per row (rates_at)
         parts: list[Solutions] = []
         failure: QprrError | None = None
+        jacobian_into, solve, validate = robot.jacobian_into, rows.solve, self._validate_each_call
         c0 = 0
         while c0 < K and failure is None:
             c1 = min(K, c0 + CHECK_CHUNK)
+            # h is an array exactly when steps is set
+            hk = cast("float | None", h)
+            prev = None if prev0 is None else (prev0 if c0 == 0 else X[c0 - 1])
             for k in range(c0, c1):
-                qk = Q[k] if chained else q[k]
-                # h is an array exactly when steps is set
-                hk = float(steps[k]) if steps is not None else cast("float | None", h)
-                J = rows.J[k - c0]
-                robot.jacobian_into(qk, J, frame)
+                qk, x = Q[k], X[k]  # (Q is q itself when not chained)
+                if steps is not None:
+                    hk = float(steps[k])
+                J = rows.row_J()
+                jacobian_into(qk, J, frame)
                 try:
                     if Z is not None:
                         z = Z[k] = preferred_rate(self.secondary, float(times[k]), qk, n)
-                    if self._validate_each_call:
+                    if validate:
                         self.variant.validate(J)
-                    prev = None if prev0 is None else (prev0 if k == 0 else X[k - 1])
-                    X[k] = rows.solve(J, xi[k], qk, hk, k, z, prev)
+                    x[:] = solve(J, xi[k], qk, hk, k, z, prev)
                 except QprrError as err:
                     failure, c1 = err, k
                     break
+                if prev is not None:
+                    prev = x  # (the next row's θ̇_prev)
                 if chained:
                     # chained: run() passes a float h (None is refused there)
-                    Q[k + 1] = euler(qk, hk, X[k])  # type: ignore[arg-type]
+                    euler(qk, hk, x, out=Q[k + 1])  # type: ignore[arg-type]
             part, chk = rows.check()
             c0, part, redo = self._mend(part, chk, rows, xi, c0, c1, Z)
             rows.clear()

@@ -42,8 +42,8 @@ class BackendResult:
 def checked_result(name: str, x: Any, n: int) -> np.ndarray:
     """``x`` as a finite float64 vector of length n, or SolverError saying what came back."""
     if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,) \
-            and math.isfinite(x.sum()):  # the common case, in four cheap tests
-        return x
+            and math.isfinite(x.dot(x)):  # the common case, in four cheap tests (x·x: NaN
+        return x  # and inf propagate; an x·x that overflows takes the exact test below)
     if x is None:
         raise SolverError(name, "returned no solution (None)")
     try:

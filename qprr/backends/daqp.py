@@ -107,14 +107,38 @@ class DaqpBackend(FastBackend):
                       initvals: np.ndarray | None = None) -> BackendResult:
         """The per-step path: a problem that fits the kept model is copied into its buffers
         and solved in place; anything else (and any failure, retried on a fresh model) goes
-        through :meth:`FastBackend.solve_trusted`, so answers and errors are the same."""
-        if self._model is None or self._key != (q.shape[0], 0 if A is None else A.shape[0],
-                                                lb is not None):
+        through :meth:`FastBackend.solve_trusted`, so answers and errors are the same.
+
+        (The copy, update and solve are written out here rather than through :meth:`_update`:
+        this runs once per step, and its method calls cost as much as DAQP's own update.)"""
+        model = self._model
+        if model is None or self._key != (q.shape[0], 0 if A is None else A.shape[0],
+                                          lb is not None):
             return super().solve_trusted(P, q, A, b, lb, ub, initvals)
+        ms = self._ms
         start = time.perf_counter()
         try:
-            self._update(P, q, A, b, lb, ub)
-            x, _, exitflag, info = self._model.solve()
+            H = self._H
+            if H[0, 0] != P[0, 0] or not np.array_equal(H, P):  # (see _fill)
+                H[...] = P
+            else:
+                H = None
+            self._f[...] = q
+            if ms:
+                self._bu[:ms] = ub
+                self._bl[:ms] = lb
+            if A is not None:
+                self._A[...] = A
+                self._bu[ms:] = b
+                self._bl[ms:] = b
+                exitflag = model.update(H=H, f=self._f, A=self._A, bupper=self._bu,
+                                        blower=self._bl)
+            elif ms:
+                exitflag = model.update(H=H, f=self._f, bupper=self._bu, blower=self._bl)
+            else:
+                exitflag = model.update(H=H, f=self._f)
+            if exitflag is None or exitflag >= 0:
+                x, _, exitflag, info = model.solve()
         except Exception:
             exitflag = None
         if exitflag != 1 or not math.isfinite(x.dot(x)):  # NaN and inf propagate to x·x
@@ -123,9 +147,11 @@ class DaqpBackend(FastBackend):
             result.extras["retried"] = True
             return result
         self.updates += 1
-        extras = self._extras(info)
-        extras["warm"], extras["retried"] = True, False
-        return BackendResult(x, "solved", time.perf_counter() - start, extras)
+        lam = info["lam"]  # DAQP returns new arrays on every solve: views are safe to keep
+        return BackendResult(x, "solved", time.perf_counter() - start,
+                             {"z_box": lam[:ms], "y": lam[ms:],
+                              "iterations": info.get("iterations"), "warm": True,
+                              "retried": False})
 
     def _solve(self, initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:
         x, _, exitflag, info = self._model.solve()
