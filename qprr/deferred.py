@@ -73,7 +73,7 @@ class DeferredChecks:
             self.J[i] = J
         self.xi[i] = xi
         kernel = self.kernel
-        lb, ub = kernel.box(q, h, None if self.B is None else self._B_rows[i], qdot_prev)
+        lb, ub = kernel.box(q, h, None if self._B_rows is None else self._B_rows[i], qdot_prev)
         if z is not None:
             self.Z[i], self.preferred = z, True
         elif self.preferred:  # (a block's rows are zero until one has a preferred rate)

@@ -46,7 +46,10 @@ class DaqpBackend(FastBackend):
         self._A = np.array(A, order="C") if A is not None else np.zeros((0, n))
         self._bounds = np.empty((2, ms + meq))  # rows (lower, upper)
         self._bl, self._bu = self._bounds[0], self._bounds[1]
-        self._fill_bounds(b, lb, ub)
+        if ms:  # DAQP takes ±1e20 and ±inf alike (its own infinity is 1e30)
+            self._bu[:ms], self._bl[:ms] = ub, lb
+        if b is not None:
+            self._bu[ms:], self._bl[ms:] = b, b
         sense = np.zeros(ms + meq, dtype=c_int)
         sense[ms:] = 5
         model = self._native.Model()
@@ -58,44 +61,31 @@ class DaqpBackend(FastBackend):
                                          f"{_DAQP_EXITFLAGS.get(exitflag, 'unknown')})")
         self._model = model
 
-    def _fill_bounds(self, b: np.ndarray | None, lb: np.ndarray | None,
-                     ub: np.ndarray | None) -> None:
+    def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
+        """Copy a problem of the kept structure into the buffers the model reads and update
+        the model from them (DAQP refactors H only when it is passed: the same H twice in a
+        row, as a sample's node rate and its step share, keeps its factor); SolverError on
+        failure. (Written out in one method: this runs once per step, and method calls cost
+        as much here as DAQP's own update.)"""
+        H: np.ndarray | None = self._H
+        if self._H[0, 0] != P[0, 0] or not np.array_equal(self._H, P):  # (one float first)
+            self._H[...] = P
+        else:
+            H = None
+        self._f[...] = q
         ms = self._ms
         if ms:  # DAQP takes ±1e20 and ±inf alike (its own infinity is 1e30)
             self._bu[:ms] = ub
             self._bl[:ms] = lb
-        if b is not None:
-            self._bu[ms:] = b
-            self._bl[ms:] = b
-
-    def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
-                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
-        self._push(self._fill(P, q, A, b, lb, ub))
-
-    def _fill(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
-              lb: np.ndarray | None, ub: np.ndarray | None) -> bool:
-        """Copy a problem of the kept structure into the buffers the model reads; whether H
-        changed (the same H twice in a row, as a sample's node rate and its step share, keeps
-        DAQP's factor of it)."""
-        new_H = self._H[0, 0] != P[0, 0] or not np.array_equal(self._H, P)  # (one float first)
-        if new_H:
-            self._H[...] = P
-        self._f[...] = q
-        self._fill_bounds(b, lb, ub)
         if A is not None:
             self._A[...] = A
-        return new_H
-
-    def _push(self, new_H: bool = True) -> None:
-        """Update the kept model from its buffers (DAQP refactors H when it is passed);
-        SolverError on failure."""
-        H = self._H if new_H else None
-        if len(self._A):
+            self._bu[ms:] = b
+            self._bl[ms:] = b
             exitflag = self._model.update(H=H, f=self._f, A=self._A, bupper=self._bu,
                                           blower=self._bl)
-        elif self._ms:
-            exitflag = self._model.update(H=H, f=self._f, bupper=self._bu,
-                                          blower=self._bl)
+        elif ms:
+            exitflag = self._model.update(H=H, f=self._f, bupper=self._bu, blower=self._bl)
         else:  # no constraint: daqp's update indexes bupper[0] when given empty bounds
             exitflag = self._model.update(H=H, f=self._f)
         if exitflag is not None and exitflag < 0:
@@ -107,38 +97,15 @@ class DaqpBackend(FastBackend):
                       initvals: np.ndarray | None = None) -> BackendResult:
         """The per-step path: a problem that fits the kept model is copied into its buffers
         and solved in place; anything else (and any failure, retried on a fresh model) goes
-        through :meth:`FastBackend.solve_trusted`, so answers and errors are the same.
-
-        (The copy, update and solve are written out here rather than through :meth:`_update`:
-        this runs once per step, and its method calls cost as much as DAQP's own update.)"""
+        through :meth:`FastBackend.solve_trusted`, so answers and errors are the same."""
         model = self._model
         if model is None or self._key != (q.shape[0], 0 if A is None else A.shape[0],
                                           lb is not None):
             return super().solve_trusted(P, q, A, b, lb, ub, initvals)
-        ms = self._ms
         start = time.perf_counter()
         try:
-            H = self._H
-            if H[0, 0] != P[0, 0] or not np.array_equal(H, P):  # (see _fill)
-                H[...] = P
-            else:
-                H = None
-            self._f[...] = q
-            if ms:
-                self._bu[:ms] = ub
-                self._bl[:ms] = lb
-            if A is not None:
-                self._A[...] = A
-                self._bu[ms:] = b
-                self._bl[ms:] = b
-                exitflag = model.update(H=H, f=self._f, A=self._A, bupper=self._bu,
-                                        blower=self._bl)
-            elif ms:
-                exitflag = model.update(H=H, f=self._f, bupper=self._bu, blower=self._bl)
-            else:
-                exitflag = model.update(H=H, f=self._f)
-            if exitflag is None or exitflag >= 0:
-                x, _, exitflag, info = model.solve()
+            self._update(P, q, A, b, lb, ub)
+            x, _, exitflag, info = model.solve()
         except Exception:
             exitflag = None
         if exitflag != 1 or not math.isfinite(x.dot(x)):  # NaN and inf propagate to x·x
@@ -147,11 +114,9 @@ class DaqpBackend(FastBackend):
             result.extras["retried"] = True
             return result
         self.updates += 1
-        lam = info["lam"]  # DAQP returns new arrays on every solve: views are safe to keep
-        return BackendResult(x, "solved", time.perf_counter() - start,
-                             {"z_box": lam[:ms], "y": lam[ms:],
-                              "iterations": info.get("iterations"), "warm": True,
-                              "retried": False})
+        extras = self._extras(info)
+        extras["warm"], extras["retried"] = True, False
+        return BackendResult(x, "solved", time.perf_counter() - start, extras)
 
     def _solve(self, initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:
         x, _, exitflag, info = self._model.solve()
