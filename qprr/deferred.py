@@ -62,12 +62,14 @@ class DeferredChecks:
 
     def solve(self, J: np.ndarray, xi: np.ndarray, q: np.ndarray, h: float | None,
               tag: int, z: np.ndarray | None = None,
-              qdot_prev: np.ndarray | None = None) -> np.ndarray:
+              qdot_prev: np.ndarray | None = None, out: np.ndarray | None = None
+              ) -> np.ndarray:
         """θ̇ of the variant's QP at (J, ξ) with the box of (q, h) (and θ̇_prev ``qdot_prev``),
         preferred rate ``z``, unchecked until the next :meth:`flush` (or :meth:`check`); the row
         carries ``tag`` (the integrator's step). J may be the row's own buffer
         ``self.row_J()``. A refused solve gets the kernel's failure policy at once (its
-        answer is checked by the fallback)."""
+        answer is checked by the fallback). The answer is returned as a new array, or written into
+        ``out`` (n,) when given."""
         i = self.count
         if J is not self._J_rows[i]:
             self.J[i] = J
@@ -88,7 +90,10 @@ class DeferredChecks:
         self.X[i], self.T[i], self.S[i], self.tags[i] = x, t, alpha, tag
         self.fallback.append(why)
         self.count = i + 1
-        out: np.ndarray = x.copy()
+        if out is None:
+            out = np.array(x)
+        else:
+            out[...] = x
         return out
 
     def row_J(self) -> np.ndarray:

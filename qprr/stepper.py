@@ -315,7 +315,7 @@ class Stepper:
                         z = Z[k] = preferred_rate(self.secondary, float(times[k]), qk, n)
                     if validate:
                         self.variant.validate(J)
-                    x[:] = solve(J, xi[k], qk, hk, k, z, prev)
+                    solve(J, xi[k], qk, hk, k, z, prev, x)
                 except QprrError as err:
                     failure, c1 = err, k
                     break
