@@ -190,7 +190,11 @@ class Kernel:
         if self.preserve_direction:
             alpha = self.scale(J, xi, lb, ub)
             xi = alpha * xi
-        qp = self.variant.qp_into(J, xi, self._P, self._q)
+        # the objective written into the backend's own arrays when it keeps a model (not copied
+        # there), else into the kernel's
+        kept = solver.buffers(self.n)
+        P, q = (self._P, self._q) if kept is None else kept
+        qp = self.variant.qp_into(J, xi, P, q)
         if equilibrate:
             qp = _equilibrated(qp)
         box = lb is not None and self.bounded

@@ -243,6 +243,35 @@ def test_reset_and_copy(name: str) -> None:
              qprr.solve(J2, xi2, variant, solver=name))
 
 
+def test_buffers_written_in_place_solve_as_copies_do() -> None:
+    """The kernel writes each QP into DAQP's own H and f (``buffers``): the model is updated,
+    not rebuilt, and every answer equals a fresh DAQP's on a copy of the same QP; a structure
+    change after an in-place write (equality rows added) rebuilds from those arrays."""
+    kept = DaqpBackend()
+    assert kept.buffers(7) is None  # no model yet
+    lb, ub = np.full(7, -0.6), np.full(7, 0.6)
+    variant = qprr.Damped(rho=RHO)
+    for J, xi in _walk(3, 20):
+        buffers = kept.buffers(7)
+        if buffers is None:
+            qp = variant.qp(J, xi)
+        else:
+            P, q = buffers
+            assert P.shape == (7, 7) and q.shape == (7,) and kept.buffers(6) is None
+            qp = variant.qp_into(J, xi, P, q)
+            assert qp.P is P and qp.q is q
+        x = kept.solve_trusted(qp.P, qp.q, None, None, lb, ub).x
+        fresh = DaqpBackend().solve_trusted(qp.P.copy(), qp.q.copy(), None, None, lb, ub).x
+        assert np.max(np.abs(x - fresh)) <= 1e-13
+    assert kept.builds == 1 and kept.updates == 19
+    P, q = kept.buffers(7)  # type: ignore[misc]
+    J, xi = _walk(4, 1)[0]
+    P[...], q[...] = np.eye(7), np.zeros(7)
+    x = kept.solve_trusted(P, q, J, xi, np.full(7, -50.0), np.full(7, 50.0)).x  # min ‖θ̇‖, Jθ̇ = ξ
+    assert kept.builds == 2
+    assert np.max(np.abs(x - np.linalg.pinv(J) @ xi)) <= 1e-10
+
+
 @pytest.mark.parametrize("name", NATIVE)
 def test_unconstrained_backend_call(name: str) -> None:
     J, xi = _walk(13, steps=1)[0]

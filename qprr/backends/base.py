@@ -107,6 +107,13 @@ class Backend:
         backend may skip its own input checks here. By default it is :meth:`solve`."""
         return self.solve(P, q, A, b, lb, ub, initvals)
 
+    def buffers(self, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """The arrays (P n×n, q n) that a kept native model of n variables reads, for the
+        caller to write the next QP's objective into (:meth:`qprr.kernel.Kernel.solve` does):
+        passed back to :meth:`solve_trusted` they are not copied. None (the default) when the
+        backend keeps no such arrays; then the caller passes its own."""
+        return None
+
     def reset(self) -> None:
         """Forget any state kept between calls (a new problem structure follows)."""
 

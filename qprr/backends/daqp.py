@@ -69,11 +69,14 @@ class DaqpBackend(FastBackend):
         failure. (Written out in one method: this runs once per step, and method calls cost
         as much here as DAQP's own update.)"""
         H: np.ndarray | None = self._H
-        if self._H[0, 0] != P[0, 0] or not np.array_equal(self._H, P):  # (one float first)
+        if P is self._H:  # written in place (buffers()): always refactored
+            pass
+        elif self._H[0, 0] != P[0, 0] or not np.array_equal(self._H, P):  # (one float first)
             self._H[...] = P
         else:
             H = None
-        self._f[...] = q
+        if q is not self._f:
+            self._f[...] = q
         ms = self._ms
         if ms:  # DAQP takes ±1e20 and ±inf alike (its own infinity is 1e30)
             self._bu[:ms] = ub
@@ -91,6 +94,13 @@ class DaqpBackend(FastBackend):
         if exitflag is not None and exitflag < 0:
             raise SolverError(self.name, f"update failed (exitflag {exitflag}: "
                                          f"{_DAQP_EXITFLAGS.get(exitflag, 'unknown')})")
+
+    def buffers(self, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """DAQP's own H and f while a model of n variables is kept (see
+        :meth:`qprr.backends.Backend.buffers`)."""
+        if self._model is None or self._H.shape != (n, n):
+            return None
+        return self._H, self._f
 
     def solve_trusted(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None,
                       b: np.ndarray | None, lb: np.ndarray | None, ub: np.ndarray | None,
