@@ -1,0 +1,113 @@
+"""Benchmark: cost per resolved-rate step against the number of joints n (issue 11).
+
+Run from the repository root: ``python docs/examples/bench_joints.py`` (about 15 s). Serial
+chains of n = 7, 14, 28 and 56 hinge joints (axes alternating z, y, x; links of 1/n m, so
+that every chain reaches about 1 m), written as MJCF here, follow the same smooth body twists
+for 300 steps of 1 ms with ``Damped(rho=0.05)`` and velocity limits of 2 rad/s (none
+active: the QP's answer is the closed form's). Methods interleaved, best of several runs:
+
+* numpy: ``robot.jacobian_into``, θ̇ = Jᵀ solve(JJᵀ + ρ²I, ξ), Euler — a 6×6 system at every n;
+* ``Stepper.run`` with its cross-check, and with ``cross_check="off"``;
+* the backend's own time (``Solution.solve_time``: DAQP's update and solve of the n×n QP).
+
+It prints the table and writes bench_joints.png (µs per step against n).
+"""
+
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+import qprr
+from qprr.plot import save_figure
+
+FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
+SIZES = (7, 14, 28, 56)
+STEPS, DT, RHO, ROUNDS = 300, 0.001, 0.05, 9
+AXES = ("0 0 1", "0 1 0", "1 0 0")
+
+
+def chain_mjcf(n: int) -> str:
+    """A serial chain of n hinges, links of 1/n m along z, with the site ``ee`` at its tip."""
+    link = 1.0 / n
+    body = f'<site name="ee" pos="0 0 {link}"/>'
+    for i in reversed(range(n)):
+        body = (f'<body name="b{i}" pos="0 0 {0.0 if i == 0 else link}">'
+                f'<joint name="j{i}" type="hinge" axis="{AXES[i % 3]}" range="-3 3"/>'
+                f'<geom type="capsule" fromto="0 0 0 0 0 {link}" size="0.01" mass="0.1"/>'
+                f"{body}</body>")
+    return f'<mujoco model="chain{n}"><worldbody>{body}</worldbody></mujoco>'
+
+
+def twists(rng: np.random.Generator) -> np.ndarray:
+    """STEPS smooth body twists (v, ω): a random direction turning slowly, 0.1 m/s, 0.2 rad/s."""
+    t = np.arange(STEPS) * DT
+    v = 0.1 * np.stack([np.cos(3 * t), np.sin(3 * t), 0.3 * np.ones_like(t)], axis=1)
+    w = 0.2 * np.stack([np.sin(2 * t), np.ones_like(t), np.cos(2 * t)], axis=1)
+    return np.hstack([v, w]) @ np.linalg.qr(rng.normal(size=(6, 6)))[0]
+
+
+def measure(path: Path, n: int) -> tuple[int, float, float, float, float, float]:
+    """(n, numpy, Stepper.run, Stepper.run with the check off, DAQP's own time, the largest
+    difference of the final θ) for the chain of n joints in ``path``; times in µs per step."""
+    robot = qprr.Robot.load(path)
+    q0 = np.full(n, 0.3) * np.where(np.arange(n) % 2, 1.0, -1.0)
+    xi = twists(np.random.default_rng(n))
+    limits = qprr.JointLimits(np.full(n, -np.inf), np.full(n, np.inf), qdot_max=2.0)
+    checked = qprr.Stepper(robot, qprr.Damped(rho=RHO), DT, limits=limits)
+    unchecked = qprr.Stepper(robot, qprr.Damped(rho=RHO), DT, limits=limits, cross_check="off")
+    J = np.empty((6, n))
+    damping = RHO**2 * np.eye(6)
+
+    def numpy_loop() -> np.ndarray:
+        q = q0
+        for k in range(STEPS):
+            robot.jacobian_into(q, J)
+            q = q + DT * (J.T @ np.linalg.solve(J @ J.T + damping, xi[k]))
+        return q
+
+    methods = {"numpy": numpy_loop, "run": lambda: checked.run(q0, xi),
+               "run, check off": lambda: unchecked.run(q0, xi)}
+    best = dict.fromkeys(methods, np.inf)
+    for _ in range(ROUNDS):
+        for name, method in methods.items():
+            start = time.perf_counter()
+            method()
+            best[name] = min(best[name], (time.perf_counter() - start) / STEPS * 1e6)
+    q, sols = checked.run(q0, xi)
+    assert not sols.active.any(), "a bound became active: the comparison assumes none"
+    return (n, best["numpy"], best["run"], best["run, check off"],
+            float(np.median(sols.solve_time)) * 1e6, float(np.max(np.abs(q[-1] - numpy_loop()))))
+
+
+rows = []
+with tempfile.TemporaryDirectory() as folder:
+    for n in SIZES:
+        path = Path(folder) / f"chain{n}.xml"
+        path.write_text(chain_mjcf(n))
+        rows.append(measure(path, n))
+
+print("| n | numpy µs/step | `Stepper.run` µs/step | ratio | check off | ratio | "
+      "DAQP's own µs | max |Δθ| rad |")
+print("|---|---|---|---|---|---|---|---|")
+for n, num, run, off, own, gap in rows:
+    print(f"| {n} | {num:.1f} | {run:.1f} | {run / num:.2f}× | {off:.1f} | {off / num:.2f}× | "
+          f"{own:.1f} | {gap:.1e} |")
+
+fig = Figure(figsize=(6.0, 3.6))
+ax = fig.add_subplot()
+ns = [r[0] for r in rows]
+for col, label in ((1, "numpy closed form"), (2, "Stepper.run"), (3, "Stepper.run, check off"),
+                   (4, "DAQP's own time")):
+    ax.plot(ns, [r[col] for r in rows], "o-", label=label)
+ax.set_xlabel("joints n")
+ax.set_ylabel("µs per step")
+ax.set_xticks(ns)
+ax.set_title("Cost per step against the number of joints (Damped, no bound active)")
+ax.legend()
+ax.grid(alpha=0.3)
+save_figure(fig, FIGURES / "bench_joints.png")
+print(f"wrote {FIGURES / 'bench_joints.png'}")
