@@ -28,7 +28,14 @@ from numpy.typing import ArrayLike
 from qprr.constraints import Constraint
 from qprr.errors import InfeasibleError, InputError
 from qprr.reprs import short_repr
-from qprr.validation import check_positive, check_scalar, check_vector, frozen, real_array
+from qprr.validation import (
+    check_positive,
+    check_scalar,
+    check_vector,
+    frozen,
+    real_array,
+    surely_finite,
+)
 
 if TYPE_CHECKING:
     from qprr.robot import Robot
@@ -165,7 +172,7 @@ class JointLimits(Constraint):
         q = np.asarray(q, dtype=np.float64)
         if q.shape != (self.n,):
             raise InputError("q", f"expected shape ({self.n},), got {q.shape}.")
-        if not np.isfinite(q.sum()):
+        if not surely_finite(q) and not np.isfinite(q).all():
             raise InputError("q", "contains NaN or inf.")
         if (q < self.q_min).any() or (q > self.q_max).any():
             q = self.check_configuration(q)

@@ -43,6 +43,7 @@ from qprr.validation import (
     check_scalar,
     check_vector,
     finite_array,
+    surely_finite,
 )
 from qprr.variants import Variant
 
@@ -158,8 +159,8 @@ class Stepper:
             J = np.asarray(J, dtype=np.float64)
             if J.shape != self._J.shape:
                 raise InputError("J", f"expected shape {self._J.shape}, got {J.shape}.")
-            if not math.isfinite(J.sum()):
-                raise InputError("J", "contains NaN or inf (or overflows).")
+            if not surely_finite(J) and not np.isfinite(J).all():
+                raise InputError("J", "contains NaN or inf.")
         return self._solve(J, xi, None if q is None else self._check_q(q), self._step(dt),
                            self._check_rate(qdot_pref, "qdot_pref"),
                            self._check_rate(qdot_prev, "qdot_prev"))
@@ -202,13 +203,13 @@ class Stepper:
     def _check_rate(self, v: Any, name: str) -> np.ndarray | None:
         """A finite rate vector (n,), or None (a finite float64 (n,) array as it is)."""
         if v is None or (type(v) is np.ndarray and v.dtype == np.float64
-                         and v.shape == (self.robot.n,) and math.isfinite(v.sum())):
+                         and v.shape == (self.robot.n,) and surely_finite(v)):
             return v
         return check_vector(v, self.robot.n, name, bounded=True)
 
     def _check_twist(self, xi: Any) -> np.ndarray:
         if type(xi) is np.ndarray and xi.dtype == np.float64 and xi.shape == (6,) \
-                and math.isfinite(xi.sum()):
+                and surely_finite(xi):
             return xi
         return check_vector(xi, 6, "xi", bounded=True)
 
@@ -377,9 +378,9 @@ class Stepper:
         return dt if type(dt) is float and 0.0 < dt < math.inf else check_positive(dt, "dt", "s")
 
     def _check_q(self, q: np.ndarray) -> np.ndarray:
-        """q as a finite float64 vector of shape (n,) (a sum that is finite proves it)."""
+        """q as a finite float64 vector of shape (n,) (surely_finite)."""
         if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self.robot.n,) \
-                and math.isfinite(q.sum()):
+                and surely_finite(q):
             return q
         return self.robot.check_q(q)
 

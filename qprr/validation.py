@@ -33,6 +33,16 @@ MAX_MAGNITUDE = 1e150
 _REAL_KINDS = "biuf"  # bool, signed, unsigned, float
 
 
+def surely_finite(a: np.ndarray) -> bool:
+    """A cheap test for per-step inputs: True proves every entry of the float64 array ``a``
+    finite (Σa_i² is finite only then: NaN and inf propagate, quietly). False means an entry
+    is NaN or inf, or that one beyond about 1e154 made the sum overflow (numpy then warns):
+    confirm with ``np.isfinite`` before refusing. It costs about a third of
+    ``math.isfinite(a.sum())``, whose Python wrapper dominates at n ≈ 7."""
+    flat = a.reshape(-1)
+    return math.isfinite(flat.dot(flat))
+
+
 def real_array(x: ArrayLike, name: str) -> np.ndarray:
     """``x`` as a new float64 array; InputError for complex, text, None, ragged or objects."""
     if x is None:
@@ -198,4 +208,5 @@ __all__ = [
     "frozen",
     "per_joint",
     "real_array",
+    "surely_finite",
 ]

@@ -254,3 +254,21 @@ def test_check_choice():
 def test_frozen():
     a = np.ones(3)
     assert frozen(a) is a and not a.flags.writeable
+
+
+def test_surely_finite_proves_finiteness_and_defers_overflow() -> None:
+    """True only for finite arrays, vectors and matrices; NaN and inf give False without a
+    warning; an entry whose square overflows gives False too, and np.isfinite then accepts it
+    (the callers confirm before refusing)."""
+    from qprr.validation import surely_finite
+
+    assert surely_finite(np.arange(7.0)) and surely_finite(np.ones((6, 7)))
+    assert surely_finite(np.zeros(0)) and surely_finite(np.full(7, 1e150))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for bad in (np.nan, np.inf, -np.inf):
+            a = np.ones((6, 7))
+            a[2, 3] = bad
+            assert not surely_finite(a) and not surely_finite(a[2]) and surely_finite(a[1])
+    with np.errstate(over="ignore"):
+        assert not surely_finite(np.full(7, 1e200)) and np.isfinite(np.full(7, 1e200)).all()
