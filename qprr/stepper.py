@@ -37,6 +37,7 @@ from qprr.solution import Solution, Solutions
 from qprr.solve import check_tolerance, check_variant
 from qprr.validation import (
     CROSS_CHECK_POLICIES,
+    F64,
     check_choice,
     check_frame,
     check_positive,
@@ -202,13 +203,13 @@ class Stepper:
 
     def _check_rate(self, v: Any, name: str) -> np.ndarray | None:
         """A finite rate vector (n,), or None (a finite float64 (n,) array as it is)."""
-        if v is None or (type(v) is np.ndarray and v.dtype == np.float64
+        if v is None or (type(v) is np.ndarray and v.dtype is F64
                          and v.shape == (self.robot.n,) and surely_finite(v)):
             return v
         return check_vector(v, self.robot.n, name, bounded=True)
 
     def _check_twist(self, xi: Any) -> np.ndarray:
-        if type(xi) is np.ndarray and xi.dtype == np.float64 and xi.shape == (6,) \
+        if type(xi) is np.ndarray and xi.dtype is F64 and xi.shape == (6,) \
                 and surely_finite(xi):
             return xi
         return check_vector(xi, 6, "xi", bounded=True)
@@ -379,7 +380,7 @@ class Stepper:
 
     def _check_q(self, q: np.ndarray) -> np.ndarray:
         """q as a finite float64 vector of shape (n,) (surely_finite)."""
-        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self.robot.n,) \
+        if type(q) is np.ndarray and q.dtype is F64 and q.shape == (self.robot.n,) \
                 and surely_finite(q):
             return q
         return self.robot.check_q(q)

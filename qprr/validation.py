@@ -33,6 +33,10 @@ MAX_MAGNITUDE = 1e150
 _REAL_KINDS = "biuf"  # bool, signed, unsigned, float
 
 
+#: The float64 dtype (a singleton: ``a.dtype is F64`` is the cheap test of the per-step paths).
+F64 = np.dtype(np.float64)
+
+
 def surely_finite(a: np.ndarray) -> bool:
     """A cheap test for per-step inputs: True proves every entry of the float64 array ``a``
     finite (Σa_i² is finite only then: NaN and inf propagate, quietly). False means an entry
@@ -195,6 +199,7 @@ def frozen(a: np.ndarray) -> np.ndarray:
 
 __all__ = [
     "CROSS_CHECK_POLICIES",
+    "F64",
     "FRAMES",
     "MAX_MAGNITUDE",
     "check_choice",

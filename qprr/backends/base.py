@@ -19,8 +19,7 @@ import numpy as np
 
 from qprr.backends.settings import EXACT_BACKENDS
 from qprr.errors import SolverError
-
-_F64 = np.dtype(np.float64)  # (a singleton: ``x.dtype is _F64`` is the cheap test)
+from qprr.validation import F64
 
 
 @dataclass
@@ -43,7 +42,7 @@ class BackendResult:
 
 def checked_result(name: str, x: Any, n: int) -> np.ndarray:
     """``x`` as a finite float64 vector of length n, or SolverError saying what came back."""
-    if type(x) is np.ndarray and x.dtype is _F64 and x.shape == (n,) \
+    if type(x) is np.ndarray and x.dtype is F64 and x.shape == (n,) \
             and math.isfinite(x.dot(x)):  # the common case, in four cheap tests (x·x: NaN
         return x  # and inf propagate; an x·x that overflows takes the exact test below)
     if x is None:
