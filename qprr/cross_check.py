@@ -145,19 +145,22 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     scale = np.abs(closed if offset is None else closed + offset).max(axis=1) if n \
         else np.zeros(K)
     atol = floor_abs.copy() if floor else np.zeros(K)  # a chosen tolerance is taken as is
-    for k in range(K):
-        if not variant.strictly_convex(J[k]):  # the minimizer is unique only in task space:
-            deviation[k] = float(np.abs(J[k] @ (x[k] - closed[k])).max())  # compare Jθ̇ there
-            shift = 0.0 if offset is None else offset[k]
-            scale[k] = float(np.abs(J[k] @ (closed[k] + shift)).max())
-            size = xi_max[k] if offset is None else max(xi_max[k], scale[k])
-            atol[k] = ATOL * size if floor else 0.0
+    loose = np.flatnonzero(~variant.strictly_convex_batch(J))
+    if loose.size:  # the minimizer is unique only in task space: compare Jθ̇ there
+        Jl = J[loose]
+        deviation[loose] = np.abs(np.einsum("kij,kj->ki", Jl, x[loose] - closed[loose])).max(1)
+        ref = closed[loose] if offset is None else closed[loose] + offset[loose]
+        scale[loose] = np.abs(np.einsum("kij,kj->ki", Jl, ref)).max(axis=1)
+        size = xi_max[loose] if offset is None else np.maximum(xi_max[loose], scale[loose])
+        atol[loose] = ATOL * size if floor else 0.0
     if SINGULAR in problems:
         deviation[[p == SINGULAR for p in problems]] = np.inf
     tolerance = tol * scale + atol
-    if floor and (deviation > tolerance).any():
-        for row in np.flatnonzero(deviation > tolerance):
-            rel = 10.0 * _EPS * variant.condition_bound(J[row])
+    over_rows = np.flatnonzero(deviation > tolerance) if floor else np.zeros(0, dtype=int)
+    if over_rows.size:
+        bounds = variant.condition_bound_batch(J[over_rows])
+        for row, bound in zip(over_rows, bounds, strict=True):
+            rel = 10.0 * _EPS * float(bound)
             if rel > tol:
                 tolerance[row] = min(rel, MAX_RELATIVE) * scale[row] + atol[row]
                 if rel > MAX_RELATIVE and deviation[row] > tolerance[row] and not problems[row]:
@@ -176,10 +179,11 @@ def _undecidable_active_sets(variant: Variant, J: np.ndarray, active: np.ndarray
     """Mark the rows whose active set cannot be certified: a bound is active and the QP is so
     ill-conditioned (10·ε·cond(P) > :data:`MAX_RELATIVE_ACTIVE`) that the multipliers' signs,
     and with them which joints belong at their bounds, are round-off."""
-    for row in np.flatnonzero(active.any(axis=1)):
-        if problems[row]:
-            continue
-        rel = 10.0 * _EPS * variant.condition_bound(J[row])
+    rows = [r for r in np.flatnonzero(active.any(axis=1)) if not problems[r]]
+    if not rows:
+        return
+    for row, bound in zip(rows, variant.condition_bound_batch(J[rows]), strict=True):
+        rel = 10.0 * _EPS * float(bound)
         if rel > MAX_RELATIVE_ACTIVE:
             problems[row] = (
                 f"{UNDECIDED}: a bound is active and cond(P) ≈ "
@@ -282,29 +286,48 @@ def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, act: np.ndarray
     if not act.any():
         return _closed(variant, J, xi, problems, idx)
     out = np.empty((len(J), J.shape[2]))
-    if len(J) == 1:
-        groups = [(act[0], np.zeros(1, dtype=int))]
-    else:
-        patterns, inverse = np.unique(act, axis=0, return_inverse=True)
-        inverse = inverse.reshape(-1)
-        groups = [(p, np.flatnonzero(inverse == i)) for i, p in enumerate(patterns)]
-    for pattern, local in groups:
+    for pattern, local in _groups(act):
         if not pattern.any():
             out[local] = _closed(variant, J[local], xi[local], problems,
                                  [idx[i] for i in local])
             continue
         fixed = np.where(at_upper[local], ub[local], lb[local])[:, pattern]
-        for i, row in enumerate(local):
-            try:
-                ref = variant.closed_form_restricted(J[row], xi[row], ~pattern, fixed[i])
-            except np.linalg.LinAlgError:
-                ref = np.full(J.shape[2], np.nan)
-            if np.isfinite(ref).all():
-                out[row] = ref
+        try:
+            if len(local) == 1:
+                ref = variant.closed_form_restricted(J[local[0]], xi[local[0]], ~pattern,
+                                                     fixed[0])[None]
             else:
-                problems[idx[row]] = SINGULAR
-                out[row] = 0.0
+                ref = variant.closed_form_restricted_batch(J[local], xi[local], ~pattern, fixed)
+        except np.linalg.LinAlgError:  # one row at a time, to mark only the singular ones
+            ref = np.full((len(local), J.shape[2]), np.nan)
+            for i, row in enumerate(local):
+                try:
+                    ref[i] = variant.closed_form_restricted(J[row], xi[row], ~pattern, fixed[i])
+                except np.linalg.LinAlgError:
+                    pass
+        bad = ~np.isfinite(ref).all(axis=1)
+        for b in np.flatnonzero(bad):
+            problems[idx[local[b]]] = SINGULAR
+            ref[b] = 0.0
+        out[local] = ref
     return out
+
+
+def _groups(act: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The rows of ``act`` (K×n bool) grouped by their pattern: [(pattern, rows ascending)],
+    through one integer code per row (its bits; np.unique over rows for n > 62)."""
+    K, n = act.shape
+    if K == 1:
+        return [(act[0], np.zeros(1, dtype=np.intp))]
+    if n <= 62:
+        codes = act.astype(np.int64) @ (np.int64(1) << np.arange(n, dtype=np.int64))
+    else:
+        codes = np.unique(act, axis=0, return_inverse=True)[1].reshape(-1)
+    order = np.argsort(codes, kind="stable")
+    ordered = codes[order]
+    starts = np.flatnonzero(np.concatenate([[True], ordered[1:] != ordered[:-1]]))
+    ends = np.append(starts[1:], K)
+    return [(act[order[a]], order[a:b]) for a, b in zip(starts, ends, strict=True)]
 
 
 def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.ndarray,
@@ -324,12 +347,13 @@ def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.
     if offset is not None:  # ... and |Pz|, the size of the terms ξ − Jz was formed from
         scale = np.maximum(scale, np.abs(variant.gradient_batch(
             J[some], np.zeros_like(xi[some]), offset[some])).max(axis=1, keepdims=True))
-    for i, k in enumerate(some):  # Jθ̇ = ξ in the QP (fat J): its rows carry multipliers λ
-        if variant.task_equality(J[k]):
-            free = ~active[k]
-            Jk = J[k][:, free] if free.any() else J[k]
-            gk = g[i][free] if free.any() else g[i]
-            g[i] = g[i] - J[k].T @ np.linalg.lstsq(Jk.T, gk, rcond=None)[0]
+    task = variant.task_equality_batch(J[some])
+    for i in np.flatnonzero(task):  # Jθ̇ = ξ in the QP (fat J): its rows carry multipliers λ
+        k = some[i]
+        free = ~active[k]
+        Jk = J[k][:, free] if free.any() else J[k]
+        gk = g[i][free] if free.any() else g[i]
+        g[i] = g[i] - J[k].T @ np.linalg.lstsq(Jk.T, gk, rcond=None)[0]
     slack = tol * scale + 1e-300  # (a zero gradient: any sign is right)
     wrong_lo[some] = at_lower[some] & (g < -slack)
     wrong_hi[some] = at_upper[some] & (g > slack)

@@ -32,7 +32,7 @@ from typing import ClassVar, cast
 import numpy as np
 
 from qprr.validation import MAX_MAGNITUDE, check_scalar
-from qprr.variants.base import QP
+from qprr.variants.base import QP, overrides
 from qprr.variants.damped import DampedWeighted
 from qprr.variants.linalg import singular_values, triangular_solve
 from qprr.variants.weighted import Weighted
@@ -155,6 +155,12 @@ class AdaptiveDamped(DampedWeighted):
     def strictly_convex(self, J: np.ndarray) -> bool:
         """Always: ρ(J) > 0, or σ_min ≥ ε > 0 (full rank; the least-norm QP on a fat J)."""
         return True
+
+    def strictly_convex_batch(self, J: np.ndarray) -> np.ndarray:
+        """:meth:`strictly_convex` over a stack J (K×m×n): all True, without a loop."""
+        if overrides(self, "strictly_convex", AdaptiveDamped):
+            return super().strictly_convex_batch(J)
+        return np.ones(len(J), dtype=bool)
 
     def condition_bound(self, J: np.ndarray) -> float:
         """The damped bound for ρ(J) > 0; ρ(J) = 0: Weighted's (cond(J)·cond(W) on a fat J,

@@ -156,6 +156,21 @@ class Variant:
         out[free] = sol[:nf]
         return out
 
+    def closed_form_restricted_batch(self, J: np.ndarray, xi: np.ndarray, free: np.ndarray,
+                                     x_fixed: np.ndarray) -> np.ndarray:
+        """:meth:`closed_form_restricted` over K problems sharing one free mask: J (K×m×n),
+        ξ (K×m), free (n,) bool, x_fixed (K × (n − free.sum())) → θ̇ (K×n), one
+        :meth:`closed_form_restricted` per problem here (the shipped damped variants batch it).
+
+        Raises:
+            np.linalg.LinAlgError: as :meth:`closed_form_restricted` does for one of the rows
+                (the cross-check then takes the rows one at a time).
+        """
+        out = np.empty((J.shape[0], J.shape[2]))
+        for k in range(J.shape[0]):
+            out[k] = self.closed_form_restricted(J[k], xi[k], free, x_fixed[k])
+        return out
+
     def gradient(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """Gradient Pθ̇ + q of the QP's objective at θ̇."""
         qp = self.qp(J, xi)
@@ -181,6 +196,31 @@ class Variant:
         P = self.qp(J, np.zeros(J.shape[0])).P
         lo, hi = extreme_eigenvalues(P)
         return float(hi / lo) if lo > 0.0 else float("inf")
+
+    def strictly_convex_batch(self, J: np.ndarray) -> np.ndarray:
+        """:meth:`strictly_convex` over a stack J (K×m×n) → (K,) bool (all True without a loop
+        when :meth:`strictly_convex` is this class's, which is True everywhere)."""
+        if not overrides(self, "strictly_convex", Variant):
+            return np.ones(len(J), dtype=bool)
+        return np.array([self.strictly_convex(Jk) for Jk in J], dtype=bool).reshape(len(J))
+
+    def condition_bound_batch(self, J: np.ndarray) -> np.ndarray:
+        """:meth:`condition_bound` over a stack J (K×m×n) → (K,)."""
+        return np.array([self.condition_bound(Jk) for Jk in J],
+                        dtype=np.float64).reshape(len(J))
+
+    def task_equality_batch(self, J: np.ndarray) -> np.ndarray:
+        """:meth:`task_equality` over a stack J (K×m×n) → (K,) bool (without a loop when
+        :meth:`task_equality` is this class's, which depends on J's shape only)."""
+        if not overrides(self, "task_equality", Variant):
+            return np.full(len(J), self.equality_constrained and J.shape[1] < J.shape[2])
+        return np.array([self.task_equality(Jk) for Jk in J], dtype=bool).reshape(len(J))
+
+
+def overrides(variant: Variant, method: str, owner: type) -> bool:
+    """True when ``variant``'s class defines ``method`` otherwise than ``owner`` does (a batched
+    form written for ``owner``'s per-problem method then gives way to the per-problem loop)."""
+    return getattr(type(variant), method) is not getattr(owner, method)
 
 
 def restricted_by_substitution(
@@ -217,4 +257,4 @@ def restricted_by_substitution(
     return out
 
 
-__all__ = ["QP", "Variant", "restricted_by_substitution"]
+__all__ = ["QP", "Variant", "overrides", "restricted_by_substitution"]

@@ -15,7 +15,7 @@ import numpy as np
 
 from qprr.errors import InputError
 from qprr.validation import MAX_MAGNITUDE, check_scalar, check_spd
-from qprr.variants.base import QP, Variant, restricted_by_substitution
+from qprr.variants.base import QP, Variant, overrides, restricted_by_substitution
 from qprr.variants.linalg import (
     add_to_diagonal,
     extreme_eigenvalues,
@@ -31,6 +31,16 @@ from qprr.variants.linalg import (
 def check_rho(rho: float, name: str = "rho") -> float:
     """ρ as a float in [0, 1e150] (ρ² must be a finite float64), else InputError."""
     return check_scalar(rho, name, low=0.0, high=MAX_MAGNITUDE)
+
+
+def damped_solve_batch(J: np.ndarray, xi: np.ndarray, rho2: np.ndarray) -> np.ndarray:
+    """Jᵀ(JJᵀ + ρ_k²I)⁻¹ξ for each problem of a stack J (K×m×n), ξ (K×m), ρ² (K,), in one
+    batched LU solve (damped least squares, Lynch & Park §6.3)."""
+    Jt = np.ascontiguousarray(J.transpose(0, 2, 1))  # (with a transposed view @ is slower)
+    A = J @ Jt
+    m = A.shape[1]
+    A.reshape(len(A), m * m)[:, :: m + 1] += rho2[:, None]  # + ρ_k²I
+    return (Jt @ np.linalg.solve(A, xi[..., None]))[..., 0]
 
 
 @dataclass(frozen=True, repr=False)
@@ -68,8 +78,11 @@ class DampedWeighted(Variant):
         return self.rho
 
     def damping_batch(self, J: np.ndarray) -> np.ndarray:
-        """:meth:`damping` over a stack J (K×m×n) → (K,)."""
-        return np.array([self.damping(Jk) for Jk in J])
+        """:meth:`damping` over a stack J (K×m×n) → (K,): the constant ρ without a loop unless
+        a subclass makes :meth:`damping` depend on J."""
+        if not overrides(self, "damping", DampedWeighted):
+            return np.full(len(J), self.rho)
+        return np.array([self.damping(Jk) for Jk in J], dtype=np.float64).reshape(len(J))
 
     def joint_weight(self, n: int) -> np.ndarray:
         if self.W is not None and self.W.shape != (n, n):
@@ -185,10 +198,7 @@ class DampedWeighted(Variant):
         rho = self.damping_batch(J)
         if (rho == 0.0).any():
             return super().closed_form_batch(J, xi)
-        Jt = J.transpose(0, 2, 1)
-        A = J @ Jt
-        A += (rho**2)[:, None, None] * np.eye(J.shape[1])
-        return cast(np.ndarray, (Jt @ np.linalg.solve(A, xi[..., None]))[..., 0])
+        return damped_solve_batch(J, xi, rho**2)
 
     def closed_form_restricted(self, J: np.ndarray, xi: np.ndarray, free: np.ndarray,
                                x_fixed: np.ndarray) -> np.ndarray:
@@ -197,6 +207,38 @@ class DampedWeighted(Variant):
         return restricted_by_substitution(
             J, xi, free, x_fixed, self.W,
             lambda J_f, xi_f, W_ff: self._closed_form(J_f, xi_f, rho, W_ff, None))
+
+    def closed_form_restricted_batch(self, J: np.ndarray, xi: np.ndarray, free: np.ndarray,
+                                     x_fixed: np.ndarray) -> np.ndarray:
+        """K problems sharing one free mask (J K×m×n, ξ K×m, free (n,), x_fixed K×n_B), by the
+        substitution ξ'' = ξ − J_B x_B of :func:`~qprr.variants.base.restricted_by_substitution`
+        and x_F = J_Fᵀ(J_FJ_Fᵀ + ρ_k²I)⁻¹ξ'' (Lynch & Park §6.3 on the free joints, ρ_k that of
+        the full J_k) in one batched solve (W = I, W_x = I). A row whose one-problem form takes
+        another branch (ρ_k = 0; ρ_k² < 1e-6‖J_F‖_F², the SVD of :meth:`_stacked`), and every
+        row when W or W_x is given, gets :meth:`closed_form_restricted`."""
+        if (self.W is not None or self.Wx is not None or not len(J)
+                or overrides(self, "closed_form_restricted", DampedWeighted)
+                or overrides(self, "_closed_form", DampedWeighted)):
+            return super().closed_form_restricted_batch(J, xi, free, x_fixed)
+        fixed = ~free
+        out = np.empty((len(J), J.shape[2]))
+        out[:, fixed] = x_fixed
+        J_f = J[:, :, free]
+        if not J_f.shape[2]:  # every joint fixed
+            return out
+        xi_r = xi - (J[:, :, fixed] @ x_fixed[..., None])[..., 0]  # ξ'' = ξ − J_B x_B
+        rho2 = self.damping_batch(J) ** 2
+        # (the branch test of _closed_form, on J_F; a NaN ρ² takes the main branch there too)
+        together = (rho2 > 0.0) & ~(rho2 < 1e-6 * np.einsum("kij,kij->k", J_f, J_f))
+        if together.all():
+            out[:, free] = damped_solve_batch(J_f, xi_r, rho2)
+            return out
+        for k in np.flatnonzero(~together):
+            out[k] = self.closed_form_restricted(J[k], xi[k], free, x_fixed[k])
+        if together.any():
+            out[np.ix_(together, free)] = damped_solve_batch(J_f[together], xi_r[together],
+                                                             rho2[together])
+        return out
 
     def gradient(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """∇ = −JᵀW_x(ξ − Jθ̇) + ρ²Wθ̇ (the QP's Pθ̇ + q)."""
@@ -225,6 +267,16 @@ class DampedWeighted(Variant):
             return True
         return cast(bool, J.shape[0] >= J.shape[1] and singular_values(J)[-1] > 0.0)
 
+    def strictly_convex_batch(self, J: np.ndarray) -> np.ndarray:
+        """:meth:`strictly_convex` over a stack J (K×m×n) → (K,): True where ρ_k > 0 (P ⪰ ρ_k²W
+        is positive definite), the one-problem test elsewhere."""
+        if overrides(self, "strictly_convex", DampedWeighted):
+            return super().strictly_convex_batch(J)
+        out = self.damping_batch(J) > 0.0
+        for k in np.flatnonzero(~out):
+            out[k] = self.strictly_convex(J[k])
+        return out
+
     def condition_bound(self, J: np.ndarray) -> float:
         """cond(P) ≤ (‖J‖_F² λ_max(W_x) + ρ² λ_max(W)) / (ρ² λ_min(W)) for P = JᵀW_xJ + ρ²W
         (ρ = 0: cond(JᵀW_xJ), infinite when J has not full column rank)."""
@@ -234,6 +286,25 @@ class DampedWeighted(Variant):
         lw = (1.0, 1.0) if self.W is None else extreme_eigenvalues(self.W)
         lx = 1.0 if self.Wx is None else extreme_eigenvalues(self.Wx)[1]
         return float((np.einsum("ij,ij->", J, J) * lx + rho2 * lw[1]) / (rho2 * lw[0]))
+
+    def condition_bound_batch(self, J: np.ndarray) -> np.ndarray:
+        """cond(P_k) ≤ (‖J_k‖_F² λ_max(W_x) + ρ_k² λ_max(W)) / (ρ_k² λ_min(W)) over a stack
+        J (K×m×n) → (K,), vectorised (the bound of :meth:`condition_bound`); rows with ρ_k = 0
+        get :meth:`condition_bound`."""
+        if overrides(self, "condition_bound", DampedWeighted):
+            return super().condition_bound_batch(J)
+        rho2 = self.damping_batch(J) ** 2
+        damped = rho2 != 0.0
+        out = np.empty(len(J))
+        if damped.any():
+            lw = (1.0, 1.0) if self.W is None else extreme_eigenvalues(self.W)
+            lx = 1.0 if self.Wx is None else extreme_eigenvalues(self.Wx)[1]
+            r2 = rho2[damped]
+            out[damped] = (np.einsum("kij,kij->k", J[damped], J[damped]) * lx
+                           + r2 * lw[1]) / (r2 * lw[0])
+        for k in np.flatnonzero(~damped):
+            out[k] = self.condition_bound(J[k])
+        return out
 
     def rate_bound(self, xi_norm: float) -> float:
         """‖ξ‖/(2ρ): bound on ‖W^{½}θ̇‖ for W_x = I, from σ/(σ² + ρ²) ≤ 1/(2ρ)."""

@@ -9,7 +9,7 @@ import numpy as np
 
 from qprr.errors import InputError
 from qprr.validation import check_scalar, check_spd
-from qprr.variants.base import QP, Variant, restricted_by_substitution
+from qprr.variants.base import QP, Variant, overrides, restricted_by_substitution
 from qprr.variants.linalg import (
     extreme_eigenvalues,
     identity_or,
@@ -133,6 +133,22 @@ class Weighted(Variant):
             return c
         lo, hi = extreme_eigenvalues(self.W)
         return c * hi / lo
+
+    def condition_bound_batch(self, J: np.ndarray) -> np.ndarray:
+        """:meth:`condition_bound` over a stack J (K×m×n) → (K,) from one batched SVD:
+        cond(J_k)² (square/tall), cond(J_k)·cond(W) (fat; cond(J_k) for W = I)."""
+        if overrides(self, "condition_bound", Weighted) or not min(J.shape):
+            return super().condition_bound_batch(J)
+        s = singular_values(J)
+        singular = s[:, -1] == 0.0
+        c = s[:, 0] / np.where(singular, 1.0, s[:, -1])
+        c[singular] = np.inf
+        if J.shape[1] >= J.shape[2]:
+            return cast(np.ndarray, c * c)
+        if self.W is None:
+            return c
+        lo, hi = extreme_eigenvalues(self.W)
+        return cast(np.ndarray, c * hi / lo)
 
     @staticmethod
     def inverse_kind(J: np.ndarray) -> str:
