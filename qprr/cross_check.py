@@ -179,11 +179,13 @@ def _undecidable_active_sets(variant: Variant, J: np.ndarray, active: np.ndarray
     """Mark the rows whose active set cannot be certified: a bound is active and the QP is so
     ill-conditioned (10·ε·cond(P) > :data:`MAX_RELATIVE_ACTIVE`) that the multipliers' signs,
     and with them which joints belong at their bounds, are round-off."""
-    rows = [r for r in np.flatnonzero(active.any(axis=1)) if not problems[r]]
-    if not rows:
+    rows = np.flatnonzero(active.any(axis=1))
+    if any(problems):
+        rows = rows[[not problems[r] for r in rows]]
+    if not rows.size:
         return
-    for row, bound in zip(rows, variant.condition_bound_batch(J[rows]), strict=True):
-        rel = 10.0 * _EPS * float(bound)
+    rels = 10.0 * _EPS * variant.condition_bound_batch(J[rows])
+    for row, rel in zip(rows.tolist(), rels.tolist(), strict=True):
         if rel > MAX_RELATIVE_ACTIVE:
             problems[row] = (
                 f"{UNDECIDED}: a bound is active and cond(P) ≈ "
@@ -286,12 +288,13 @@ def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, act: np.ndarray
     if not act.any():
         return _closed(variant, J, xi, problems, idx)
     out = np.empty((len(J), J.shape[2]))
+    bound = np.where(at_upper, ub, lb)  # the value of each joint at its active bound
     for pattern, local in _groups(act):
         if not pattern.any():
             out[local] = _closed(variant, J[local], xi[local], problems,
                                  [idx[i] for i in local])
             continue
-        fixed = np.where(at_upper[local], ub[local], lb[local])[:, pattern]
+        fixed = bound[np.ix_(local, pattern)]
         try:
             if len(local) == 1:
                 ref = variant.closed_form_restricted(J[local[0]], xi[local[0]], ~pattern,
