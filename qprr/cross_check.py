@@ -7,7 +7,9 @@ fixed there and the reference is the closed form of the same objective on the fr
 a free joint beyond its bound joins it, a fixed joint whose multiplier has the wrong sign
 leaves it — in a few rounds of a primal–dual active-set method started from the QP's own set,
 so that an iterative solver stopping just short of a bound is judged against the right formula.
-Rows that share an active set share one batched closed form per round.
+Rows that share an active set share one batched closed form per round
+(:meth:`~qprr.variants.Variant.closed_form_restricted_batch`), and the condition bounds,
+strictness and KKT signs of a block are computed for all its rows at once.
 
 The tolerance is relative, tol·‖θ̇_closed‖∞ + :data:`ATOL` times the problem's rate scale
 (‖ξ‖∞/‖J‖max, or the box's largest bound or the answer's size when smaller). When the answers

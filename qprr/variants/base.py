@@ -9,8 +9,11 @@ A variant is the least-squares objective that defines θ̇ = J^† ξ. To add on
 Everything else has a default that is right for any variant: the closed form with some joints
 fixed at their bounds (:meth:`Variant.closed_form_restricted`, from the reduced KKT system of
 the QP), the gradient, the objective value, the condition bound cond(P) that scales the
-check's tolerance. The shipped variants override them with cheaper or better-conditioned
-forms of the same equations. Register a new variant with :func:`qprr.variants.register` to
+check's tolerance; and each of those over a stack of K problems (``*_batch``, the cross-check's
+block of a run), which loops over the one-problem method. The shipped variants override them
+with cheaper or better-conditioned forms of the same equations, vectorised over K where that
+gives the same answer to round-off (:func:`overrides` keeps a subclass that redefines a
+one-problem method on its own method). Register a new variant with :func:`qprr.variants.register` to
 make it known by name (``qprr compare``, the CLI). The guide page "Extending qprr" works one
 through.
 """
