@@ -298,7 +298,7 @@ def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, act: np.ndarray
             continue
         fixed = bound[np.ix_(local, pattern)]
         try:
-            if len(local) == 1:
+            if len(local) == 1:  # (one row: the one-problem form, as in _closed)
                 ref = variant.closed_form_restricted(J[local[0]], xi[local[0]], ~pattern,
                                                      fixed[0])[None]
             else:

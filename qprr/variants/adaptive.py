@@ -157,7 +157,7 @@ class AdaptiveDamped(DampedWeighted):
         return True
 
     def strictly_convex_batch(self, J: np.ndarray) -> np.ndarray:
-        """:meth:`strictly_convex` over a stack J (K×m×n): all True, without a loop."""
+        """:meth:`strictly_convex` over a stack J (K×m×n, body or spatial): all True, no loop."""
         if overrides(self, "strictly_convex", AdaptiveDamped):
             return super().strictly_convex_batch(J)
         return np.ones(len(J), dtype=bool)

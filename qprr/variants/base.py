@@ -9,13 +9,13 @@ A variant is the least-squares objective that defines θ̇ = J^† ξ. To add on
 Everything else has a default that is right for any variant: the closed form with some joints
 fixed at their bounds (:meth:`Variant.closed_form_restricted`, from the reduced KKT system of
 the QP), the gradient, the objective value, the condition bound cond(P) that scales the
-check's tolerance; and each of those over a stack of K problems (``*_batch``, the cross-check's
-block of a run), which loops over the one-problem method. The shipped variants override them
-with cheaper or better-conditioned forms of the same equations, vectorised over K where that
-gives the same answer to round-off (:func:`overrides` keeps a subclass that redefines a
-one-problem method on its own method). Register a new variant with :func:`qprr.variants.register` to
-make it known by name (``qprr compare``, the CLI). The guide page "Extending qprr" works one
-through.
+check's tolerance; and each of those over a stack of K problems (``*_batch``, the
+cross-check's block of a run), which loops over the one-problem method. The shipped variants
+override them with cheaper or better-conditioned forms of the same equations, vectorised over
+K where that gives the same answer to round-off (:func:`overrides` keeps a subclass that
+redefines a one-problem method on its own method). Register a new variant with
+:func:`qprr.variants.register` to make it known by name (``qprr compare``, the CLI). The guide
+page "Extending qprr" works one through.
 """
 
 from __future__ import annotations
@@ -161,9 +161,10 @@ class Variant:
 
     def closed_form_restricted_batch(self, J: np.ndarray, xi: np.ndarray, free: np.ndarray,
                                      x_fixed: np.ndarray) -> np.ndarray:
-        """:meth:`closed_form_restricted` over K problems sharing one free mask: J (K×m×n),
-        ξ (K×m), free (n,) bool, x_fixed (K × (n − free.sum())) → θ̇ (K×n), one
-        :meth:`closed_form_restricted` per problem here (the shipped damped variants batch it).
+        """:meth:`closed_form_restricted` over K problems sharing one free mask: J (K×m×n, body
+        or spatial), ξ (K×m, the same frame), free (n,) bool, x_fixed (K × (n − free.sum()))
+        → θ̇ (K×n); one :meth:`closed_form_restricted` per problem here (the shipped damped
+        variants batch it).
 
         Raises:
             np.linalg.LinAlgError: as :meth:`closed_form_restricted` does for one of the rows
@@ -201,20 +202,20 @@ class Variant:
         return float(hi / lo) if lo > 0.0 else float("inf")
 
     def strictly_convex_batch(self, J: np.ndarray) -> np.ndarray:
-        """:meth:`strictly_convex` over a stack J (K×m×n) → (K,) bool (all True without a loop
-        when :meth:`strictly_convex` is this class's, which is True everywhere)."""
+        """:meth:`strictly_convex` over a stack J (K×m×n, body or spatial) → (K,) bool: all
+        True without a loop when :meth:`strictly_convex` is this class's (True everywhere)."""
         if not overrides(self, "strictly_convex", Variant):
             return np.ones(len(J), dtype=bool)
         return np.array([self.strictly_convex(Jk) for Jk in J], dtype=bool).reshape(len(J))
 
     def condition_bound_batch(self, J: np.ndarray) -> np.ndarray:
-        """:meth:`condition_bound` over a stack J (K×m×n) → (K,)."""
+        """:meth:`condition_bound` over a stack J (K×m×n, body or spatial) → (K,)."""
         return np.array([self.condition_bound(Jk) for Jk in J],
                         dtype=np.float64).reshape(len(J))
 
     def task_equality_batch(self, J: np.ndarray) -> np.ndarray:
-        """:meth:`task_equality` over a stack J (K×m×n) → (K,) bool (without a loop when
-        :meth:`task_equality` is this class's, which depends on J's shape only)."""
+        """:meth:`task_equality` over a stack J (K×m×n, body or spatial) → (K,) bool, without a
+        loop when :meth:`task_equality` is this class's (which depends on J's shape only)."""
         if not overrides(self, "task_equality", Variant):
             return np.full(len(J), self.equality_constrained and J.shape[1] < J.shape[2])
         return np.array([self.task_equality(Jk) for Jk in J], dtype=bool).reshape(len(J))

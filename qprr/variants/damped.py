@@ -34,8 +34,8 @@ def check_rho(rho: float, name: str = "rho") -> float:
 
 
 def damped_solve_batch(J: np.ndarray, xi: np.ndarray, rho2: np.ndarray) -> np.ndarray:
-    """Jᵀ(JJᵀ + ρ_k²I)⁻¹ξ for each problem of a stack J (K×m×n), ξ (K×m), ρ² (K,), in one
-    batched LU solve (damped least squares, Lynch & Park §6.3)."""
+    """Jᵀ(JJᵀ + ρ_k²I)⁻¹ξ for each problem of a stack J (K×m×n, body or spatial), ξ (K×m, the
+    same frame), ρ² (K,), in one batched LU solve (damped least squares, Lynch & Park §6.3)."""
     Jt = np.ascontiguousarray(J.transpose(0, 2, 1))  # (with a transposed view @ is slower)
     A = J @ Jt
     m = A.shape[1]
@@ -210,10 +210,11 @@ class DampedWeighted(Variant):
 
     def closed_form_restricted_batch(self, J: np.ndarray, xi: np.ndarray, free: np.ndarray,
                                      x_fixed: np.ndarray) -> np.ndarray:
-        """K problems sharing one free mask (J K×m×n, ξ K×m, free (n,), x_fixed K×n_B), by the
-        substitution ξ'' = ξ − J_B x_B of :func:`~qprr.variants.base.restricted_by_substitution`
-        and x_F = J_Fᵀ(J_FJ_Fᵀ + ρ_k²I)⁻¹ξ'' (Lynch & Park §6.3 on the free joints, ρ_k that of
-        the full J_k) in one batched solve (W = I, W_x = I). A row whose one-problem form takes
+        """K problems sharing one free mask (J K×m×n body or spatial, ξ K×m in the same frame,
+        free (n,), x_fixed K×n_B), by the substitution ξ'' = ξ − J_B x_B of
+        :func:`~qprr.variants.base.restricted_by_substitution` and
+        x_F = J_Fᵀ(J_FJ_Fᵀ + ρ_k²I)⁻¹ξ'' (Lynch & Park §6.3 on the free joints, ρ_k that of the
+        full J_k) in one batched solve (W = I, W_x = I). A row whose one-problem form takes
         another branch (ρ_k = 0; ρ_k² < 1e-6‖J_F‖_F², the SVD of :meth:`_stacked`), and every
         row when W or W_x is given, gets :meth:`closed_form_restricted`."""
         if (self.W is not None or self.Wx is not None or not len(J)
@@ -268,8 +269,8 @@ class DampedWeighted(Variant):
         return cast(bool, J.shape[0] >= J.shape[1] and singular_values(J)[-1] > 0.0)
 
     def strictly_convex_batch(self, J: np.ndarray) -> np.ndarray:
-        """:meth:`strictly_convex` over a stack J (K×m×n) → (K,): True where ρ_k > 0 (P ⪰ ρ_k²W
-        is positive definite), the one-problem test elsewhere."""
+        """:meth:`strictly_convex` over a stack J (K×m×n, body or spatial) → (K,): True where
+        ρ_k > 0 (P ⪰ ρ_k²W is positive definite), the one-problem test elsewhere."""
         if overrides(self, "strictly_convex", DampedWeighted):
             return super().strictly_convex_batch(J)
         out = self.damping_batch(J) > 0.0
@@ -289,8 +290,8 @@ class DampedWeighted(Variant):
 
     def condition_bound_batch(self, J: np.ndarray) -> np.ndarray:
         """cond(P_k) ≤ (‖J_k‖_F² λ_max(W_x) + ρ_k² λ_max(W)) / (ρ_k² λ_min(W)) over a stack
-        J (K×m×n) → (K,), vectorised (the bound of :meth:`condition_bound`); rows with ρ_k = 0
-        get :meth:`condition_bound`."""
+        J (K×m×n, body or spatial) → (K,), vectorised (the bound of :meth:`condition_bound`);
+        rows with ρ_k = 0 get :meth:`condition_bound`."""
         if overrides(self, "condition_bound", DampedWeighted):
             return super().condition_bound_batch(J)
         rho2 = self.damping_batch(J) ** 2

@@ -135,8 +135,8 @@ class Weighted(Variant):
         return c * hi / lo
 
     def condition_bound_batch(self, J: np.ndarray) -> np.ndarray:
-        """:meth:`condition_bound` over a stack J (K×m×n) → (K,) from one batched SVD:
-        cond(J_k)² (square/tall), cond(J_k)·cond(W) (fat; cond(J_k) for W = I)."""
+        """:meth:`condition_bound` over a stack J (K×m×n, body or spatial) → (K,) from one
+        batched SVD: cond(J_k)² (square/tall), cond(J_k)·cond(W) (fat; cond(J_k) for W = I)."""
         if overrides(self, "condition_bound", Weighted) or not min(J.shape):
             return super().condition_bound_batch(J)
         s = singular_values(J)
