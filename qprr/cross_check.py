@@ -147,8 +147,9 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     scale = np.abs(closed if offset is None else closed + offset).max(axis=1) if n \
         else np.zeros(K)
     atol = floor_abs.copy() if floor else np.zeros(K)  # a chosen tolerance is taken as is
-    loose = np.flatnonzero(~variant.strictly_convex_batch(J))
-    if loose.size:  # the minimizer is unique only in task space: compare Jθ̇ there
+    convex = variant.strictly_convex_batch(J)
+    if not convex.all():  # the minimizer is unique only in task space: compare Jθ̇ there
+        loose = np.flatnonzero(~convex)
         Jl = J[loose]
         deviation[loose] = np.abs(np.einsum("kij,kj->ki", Jl, x[loose] - closed[loose])).max(1)
         ref = closed[loose] if offset is None else closed[loose] + offset[loose]
@@ -158,8 +159,9 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     if SINGULAR in problems:
         deviation[[p == SINGULAR for p in problems]] = np.inf
     tolerance = tol * scale + atol
-    over_rows = np.flatnonzero(deviation > tolerance) if floor else np.zeros(0, dtype=int)
-    if over_rows.size:
+    over = deviation > tolerance
+    if floor and over.any():
+        over_rows = np.flatnonzero(over)
         bounds = variant.condition_bound_batch(J[over_rows])
         for row, bound in zip(over_rows, bounds, strict=True):
             rel = 10.0 * _EPS * float(bound)
@@ -296,7 +298,7 @@ def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, act: np.ndarray
             out[local] = _closed(variant, J[local], xi[local], problems,
                                  [idx[i] for i in local])
             continue
-        fixed = bound[np.ix_(local, pattern)]
+        fixed = bound[local][:, pattern]
         try:
             if len(local) == 1:  # (one row: the one-problem form, as in _closed)
                 ref = variant.closed_form_restricted(J[local[0]], xi[local[0]], ~pattern,
@@ -352,8 +354,8 @@ def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.
     if offset is not None:  # ... and |Pz|, the size of the terms ξ − Jz was formed from
         scale = np.maximum(scale, np.abs(variant.gradient_batch(
             J[some], np.zeros_like(xi[some]), offset[some])).max(axis=1, keepdims=True))
-    task = variant.task_equality_batch(J[some])
-    for i in np.flatnonzero(task):  # Jθ̇ = ξ in the QP (fat J): its rows carry multipliers λ
+    task = variant.task_equality_batch(J[some])  # Jθ̇ = ξ in the QP (fat J): its rows carry
+    for i in np.flatnonzero(task) if task.any() else ():  # multipliers λ
         k = some[i]
         free = ~active[k]
         Jk = J[k][:, free] if free.any() else J[k]

@@ -217,7 +217,9 @@ class Variant:
         """:meth:`task_equality` over a stack J (K×m×n, body or spatial) → (K,) bool, without a
         loop when :meth:`task_equality` is this class's (which depends on J's shape only)."""
         if not overrides(self, "task_equality", Variant):
-            return np.full(len(J), self.equality_constrained and J.shape[1] < J.shape[2])
+            if self.equality_constrained and J.shape[1] < J.shape[2]:
+                return np.ones(len(J), dtype=bool)
+            return np.zeros(len(J), dtype=bool)
         return np.array([self.task_equality(Jk) for Jk in J], dtype=bool).reshape(len(J))
 
 

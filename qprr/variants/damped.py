@@ -273,6 +273,8 @@ class DampedWeighted(Variant):
         ρ_k > 0 (P ⪰ ρ_k²W is positive definite), the one-problem test elsewhere."""
         if overrides(self, "strictly_convex", DampedWeighted):
             return super().strictly_convex_batch(J)
+        if self.rho > 0.0 and not overrides(self, "damping", DampedWeighted):
+            return np.ones(len(J), dtype=bool)  # (a constant ρ > 0)
         out = self.damping_batch(J) > 0.0
         for k in np.flatnonzero(~out):
             out[k] = self.strictly_convex(J[k])
@@ -291,21 +293,20 @@ class DampedWeighted(Variant):
     def condition_bound_batch(self, J: np.ndarray) -> np.ndarray:
         """cond(P_k) ≤ (‖J_k‖_F² λ_max(W_x) + ρ_k² λ_max(W)) / (ρ_k² λ_min(W)) over a stack
         J (K×m×n, body or spatial) → (K,), vectorised (the bound of :meth:`condition_bound`);
-        rows with ρ_k = 0 get :meth:`condition_bound`."""
+        one :meth:`condition_bound` per problem when some ρ_k = 0."""
         if overrides(self, "condition_bound", DampedWeighted):
             return super().condition_bound_batch(J)
-        rho2 = self.damping_batch(J) ** 2
-        damped = rho2 != 0.0
-        out = np.empty(len(J))
-        if damped.any():
-            lw = (1.0, 1.0) if self.W is None else extreme_eigenvalues(self.W)
-            lx = 1.0 if self.Wx is None else extreme_eigenvalues(self.Wx)[1]
-            r2 = rho2[damped]
-            out[damped] = (np.einsum("kij,kij->k", J[damped], J[damped]) * lx
-                           + r2 * lw[1]) / (r2 * lw[0])
-        for k in np.flatnonzero(~damped):
-            out[k] = self.condition_bound(J[k])
-        return out
+        rho2: float | np.ndarray = self.rho**2  # (a constant ρ, unless damping depends on J)
+        if overrides(self, "damping", DampedWeighted):
+            rho2 = self.damping_batch(J) ** 2
+            if not rho2.all():  # (some ρ_k = 0)
+                return super().condition_bound_batch(J)
+        elif rho2 == 0.0:
+            return super().condition_bound_batch(J)
+        lw = (1.0, 1.0) if self.W is None else extreme_eigenvalues(self.W)
+        lx = 1.0 if self.Wx is None else extreme_eigenvalues(self.Wx)[1]
+        return cast(np.ndarray,
+                    (np.einsum("kij,kij->k", J, J) * lx + rho2 * lw[1]) / (rho2 * lw[0]))
 
     def rate_bound(self, xi_norm: float) -> float:
         """‖ξ‖/(2ρ): bound on ‖W^{½}θ̇‖ for W_x = I, from σ/(σ² + ρ²) ≤ 1/(2ρ)."""
