@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.optimize
 from helpers import robot
 from kernel_helpers import KINDS, Perturbing, make_variant, normalized, tight_fraction
 
@@ -100,3 +101,32 @@ def test_active_set_of_a_numerically_singular_qp_is_not_certified():
                             0.5 * np.abs(np.linalg.solve(J2, xi)))
     sol = qprr.solve(J2, xi, v, limits=lim2)
     assert sol.active.all() and sol.fallback is None
+
+
+def test_rows_sharing_an_active_set_are_checked_together_as_one_at_a_time():
+    """Twelve Damped problems, most with joints 0 and 3 capped below their free rates: the rows
+    of one active set get one batched free-joint closed form, equal to the one-row checks (to
+    round-off) and to SciPy's bounded least squares min ‖[J; ρI]θ̇ − [ξ; 0]‖ (lsq_linear)."""
+    rng = np.random.default_rng(12)
+    r = robot("panda")
+    v = qprr.Damped(rho=0.05)
+    J = np.array([r.jacobian(r.random_configuration(rng, margin=0.3)) for _ in range(12)])
+    xi = 0.2 * rng.standard_normal((12, 6))
+    free = v.closed_form_batch(J, xi)
+    UB = 3.0 * np.abs(free) + 0.1
+    UB[:, [0, 3]] = 0.5 * np.abs(free[:, [0, 3]])
+    LB = -UB
+    X = np.array([scipy.optimize.lsq_linear(
+        np.vstack([J[k], v.rho * np.eye(r.n)]), np.concatenate([xi[k], np.zeros(r.n)]),
+        bounds=(LB[k], UB[k]), method="bvls", tol=1e-15).x for k in range(12)])
+    c = cross_check(v, J, xi, X, LB, UB, 1e-8)
+    assert c.failed().size == 0
+    patterns, counts = np.unique(c.active, axis=0, return_counts=True)
+    assert any(p.any() and n >= 3 for p, n in zip(patterns, counts, strict=True))
+    np.testing.assert_allclose(c.closed, X, rtol=0, atol=1e-9 * np.abs(X).max())
+    for k in range(12):
+        one = cross_check(v, J[k:k + 1], xi[k:k + 1], X[k:k + 1], LB[k:k + 1], UB[k:k + 1],
+                          1e-8)
+        np.testing.assert_array_equal(one.active[0], c.active[k])
+        np.testing.assert_allclose(c.closed[k], one.closed[0], rtol=0,
+                                   atol=1e-12 * np.abs(one.closed[0]).max())
