@@ -83,11 +83,13 @@ class DeferredChecks:
         try:
             result = kernel.solve(J, xi, lb, ub, z=z)
             x, t, why = result.x, result.solve_time, None
-            alpha = result.extras.get("scale", 1.0)
+            if kernel.preserve_direction:  # (S stays 1 otherwise)
+                self.S[i] = result.extras["scale"]
         except SolverError as err:
             sol = kernel.fall_back(J, xi, lb, ub, err, z)
-            x, t, why, alpha = sol.qdot, sol.solve_time, sol.fallback, sol.scale
-        self.X[i], self.T[i], self.S[i], self.tags[i] = x, t, alpha, tag
+            x, t, why = sol.qdot, sol.solve_time, sol.fallback
+            self.S[i] = sol.scale  # (1 without preserve_direction)
+        self.X[i], self.T[i], self.tags[i] = x, t, tag
         self.fallback.append(why)
         self.count = i + 1
         if out is None:
@@ -117,6 +119,8 @@ class DeferredChecks:
         self.fallback = []
         if self.preferred:  # the rows without a preferred rate have z = 0
             self.Z[...] = 0.0
+        if self.kernel.preserve_direction:
+            self.S[...] = 1.0  # (α = 1: no scaling)
         self.preferred = False
 
     def flush(self) -> tuple[Solutions, np.ndarray, int | None]:

@@ -124,9 +124,7 @@ class DaqpBackend(FastBackend):
             result.extras["retried"] = True
             return result
         self.updates += 1
-        extras = self._extras(info)
-        extras["warm"], extras["retried"] = True, False
-        return BackendResult(x, "solved", time.perf_counter() - start, extras)
+        return BackendResult(x, "solved", time.perf_counter() - start, self._extras(info))
 
     def _solve(self, initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:
         x, _, exitflag, info = self._model.solve()
@@ -138,7 +136,9 @@ class DaqpBackend(FastBackend):
     def _extras(self, info: dict[str, Any]) -> dict[str, Any]:
         lam = info["lam"]  # DAQP returns new arrays on every solve: views are safe to keep
         ms = self._ms
-        return {"z_box": lam[:ms], "y": lam[ms:], "iterations": info.get("iterations")}
+        # (warm and retried as for a kept model's call; FastBackend.solve_trusted sets its own)
+        return {"z_box": lam[:ms], "y": lam[ms:], "iterations": info.get("iterations"),
+                "warm": True, "retried": False}
 
 
 __all__ = ["DaqpBackend"]

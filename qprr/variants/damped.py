@@ -124,7 +124,7 @@ class DampedWeighted(Variant):
             P += rho2 * self.joint_weight(J.shape[1])
         np.dot(JtWx, xi, out=q)
         np.negative(q, out=q)
-        return QP(P=P, q=q)
+        return QP(P, q)
 
     def closed_form(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
         """W⁻¹Jᵀ(JW⁻¹Jᵀ + ρ²W_x⁻¹)⁻¹ξ (damped least squares, Lynch & Park §6.3; Wampler 1986)."""
