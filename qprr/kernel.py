@@ -386,9 +386,12 @@ def _equilibrated(qp: QP) -> QP:
 def _within(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
     """SolverError when x lies beyond its box by more than :data:`BOUND_SLACK`."""
     # Within BOUND_SLACK of both bounds: within every joint's slack (it is at least that).
-    # (Python's min/max of lists: cheaper than numpy's reductions at n ≈ 7, and this runs
-    # after every solve; x is finite, lb ≤ ub.)
-    if min((x - lb).tolist()) >= -BOUND_SLACK and max((x - ub).tolist()) <= BOUND_SLACK:
+    # (A loop over Python floats: cheaper than numpy's reductions at n ≈ 7, and this runs
+    # after every solve; x is finite.)
+    for v, low, high in zip(x.tolist(), lb.tolist(), ub.tolist(), strict=True):
+        if not low - BOUND_SLACK <= v <= high + BOUND_SLACK:
+            break
+    else:
         return
     over = np.maximum(lb - x, x - ub)
     limit = BOUND_SLACK * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
