@@ -8,7 +8,11 @@ active: the QP's answer is the closed form's). Methods interleaved, best of seve
 
 * numpy: ``robot.jacobian_into``, θ̇ = Jᵀ solve(JJᵀ + ρ²I, ξ), Euler — a 6×6 system at every n;
 * ``Stepper.run`` with its cross-check, and with ``cross_check="off"``;
-* the backend's own time (``Solution.solve_time``: DAQP's update and solve of the n×n QP).
+* the backend's own time (``Solution.solve_time``: DAQP's update and solve of the n×n QP);
+* the same DAQP backend (``qprr.fast_backend("daqp")``, its model kept) on the same steps'
+  damped objective in residual form, x = (θ̇, r): min ½‖r‖² + ½ρ²‖θ̇‖² s.t. Jθ̇ + r = ξ, the
+  box on θ̇ only — a constant diagonal Hessian and m equality rows instead of the n×n
+  JᵀJ + ρ²I. qprr does not solve this form (yet); the column measures what it would save.
 
 It prints the table and writes bench_joints.png (µs per step against n).
 """
@@ -50,9 +54,27 @@ def twists(rng: np.random.Generator) -> np.ndarray:
     return np.hstack([v, w]) @ np.linalg.qr(rng.normal(size=(6, 6)))[0]
 
 
-def measure(path: Path, n: int) -> tuple[int, float, float, float, float, float]:
-    """(n, numpy, Stepper.run, Stepper.run with the check off, DAQP's own time, the largest
-    difference of the final θ) for the chain of n joints in ``path``; times in µs per step."""
+def residual_form(J: np.ndarray, xi: np.ndarray, lb: np.ndarray, ub: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """DAQP's answers θ̇_k and own time (µs per solve, median) for the damped objective of each
+    (J_k, ξ_k) in residual form (the module docstring), the box lb ≤ θ̇ ≤ ub (r unbounded)."""
+    K, m, n = J.shape
+    backend = qprr.fast_backend("daqp")
+    P = np.diag(np.r_[np.full(n, RHO**2), np.ones(m)])
+    q, A = np.zeros(n + m), np.hstack([J[0], np.eye(m)])
+    low, high = np.r_[lb, np.full(m, -np.inf)], np.r_[ub, np.full(m, np.inf)]
+    out, times = np.empty((K, n)), np.empty(K)
+    for k in range(K):
+        A[:, :n] = J[k]
+        result = backend.solve_trusted(P, q, A, xi[k], low, high)
+        out[k], times[k] = result.x[:n], result.solve_time
+    return out, times[1:]  # (the first call sets the model up)
+
+
+def measure(path: Path, n: int) -> tuple[float, ...]:
+    """(n, numpy, Stepper.run, Stepper.run with the check off, DAQP's own time, DAQP's time
+    in residual form, the largest difference of the final θ, that of the two forms' θ̇) for
+    the chain of n joints in ``path``; times in µs per step."""
     robot = qprr.Robot.load(path)
     q0 = np.full(n, 0.3) * np.where(np.arange(n) % 2, 1.0, -1.0)
     xi = twists(np.random.default_rng(n))
@@ -79,8 +101,18 @@ def measure(path: Path, n: int) -> tuple[int, float, float, float, float, float]
             best[name] = min(best[name], (time.perf_counter() - start) / STEPS * 1e6)
     q, sols = checked.run(q0, xi)
     assert not sols.active.any(), "a bound became active: the comparison assumes none"
+    Js = np.empty((STEPS, 6, n))
+    for k in range(STEPS):
+        robot.jacobian_into(q[k], Js[k])
+    lb, ub = -limits.qdot_max, limits.qdot_max  # (no position limits: the velocity box)
+    best_residual, gap_forms = np.inf, 0.0
+    for _ in range(ROUNDS):
+        qdot, times = residual_form(Js, xi, lb, ub)
+        best_residual = min(best_residual, float(np.median(times)) * 1e6)
+        gap_forms = float(np.max(np.abs(qdot - sols.qdot)))
     return (n, best["numpy"], best["run"], best["run, check off"],
-            float(np.median(sols.solve_time)) * 1e6, float(np.max(np.abs(q[-1] - numpy_loop()))))
+            float(np.median(sols.solve_time)) * 1e6, best_residual,
+            float(np.max(np.abs(q[-1] - numpy_loop()))), gap_forms)
 
 
 rows = []
@@ -91,17 +123,18 @@ with tempfile.TemporaryDirectory() as folder:
         rows.append(measure(path, n))
 
 print("| n | numpy µs/step | `Stepper.run` µs/step | ratio | check off | ratio | "
-      "DAQP's own µs | max |Δθ| rad |")
-print("|---|---|---|---|---|---|---|---|")
-for n, num, run, off, own, gap in rows:
+      "DAQP's own µs | residual form µs | max \\|Δθ\\| vs numpy rad | max \\|Δθ̇\\| of the "
+      "forms rad/s |")
+print("|---|---|---|---|---|---|---|---|---|---|")
+for n, num, run, off, own, resid, gap, forms in rows:
     print(f"| {n} | {num:.1f} | {run:.1f} | {run / num:.2f}× | {off:.1f} | {off / num:.2f}× | "
-          f"{own:.1f} | {gap:.1e} |")
+          f"{own:.1f} | {resid:.1f} | {gap:.1e} | {forms:.1e} |")
 
 fig = Figure(figsize=(6.0, 3.6))
 ax = fig.add_subplot()
 ns = [r[0] for r in rows]
 for col, label in ((1, "numpy closed form"), (2, "Stepper.run"), (3, "Stepper.run, check off"),
-                   (4, "DAQP's own time")):
+                   (4, "DAQP's own time"), (5, "DAQP, residual form")):
     ax.plot(ns, [r[col] for r in rows], "o-", label=label)
 ax.set_xlabel("joints n")
 ax.set_ylabel("µs per step")
