@@ -49,7 +49,6 @@ def as_pose(obj: Any, name: str = "pose") -> np.ndarray:
             "or .A (spatialmath.SE3).") from err
 
 
-
 def check_pose(g: np.ndarray, name: str = "pose", tol: float = RIGID_TOL) -> np.ndarray:
     """Validate a rigid transform g = [[R, p], [0, 1]] ∈ SE(3).
 
@@ -208,6 +207,12 @@ def log(g: np.ndarray) -> np.ndarray:
     is the same formula on K poses.
     """
     row0, row1, row2, _ = np.asarray(g, dtype=np.float64).tolist()
+    return np.array(log_rows(row0, row1, row2))
+
+
+def log_rows(row0: list[float], row1: list[float], row2: list[float]
+             ) -> tuple[float, float, float, float, float, float]:
+    """:func:`log` of g given as the plain-float lists of its first three rows (v, ω)."""
     wx, wy, wz = _so3_log(row0, row1, row2)
     px, py, pz = row0[3], row1[3], row2[3]
     theta = math.sqrt(wx * wx + wy * wy + wz * wz)
@@ -220,9 +225,9 @@ def log(g: np.ndarray) -> np.ndarray:
     # (I − ½[ω] + d[ω]²) p, with [ω]²p = ω(ω·p) − ‖ω‖²p
     wp = wx * px + wy * py + wz * pz
     t2 = wx * wx + wy * wy + wz * wz
-    return np.array([px - 0.5 * (wy * pz - wz * py) + d * (wx * wp - t2 * px),
-                     py - 0.5 * (wz * px - wx * pz) + d * (wy * wp - t2 * py),
-                     pz - 0.5 * (wx * py - wy * px) + d * (wz * wp - t2 * pz), wx, wy, wz])
+    return (px - 0.5 * (wy * pz - wz * py) + d * (wx * wp - t2 * px),
+            py - 0.5 * (wz * px - wx * pz) + d * (wy * wp - t2 * py),
+            pz - 0.5 * (wx * py - wy * px) + d * (wz * wp - t2 * pz), wx, wy, wz)
 
 
 def _series_batch(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -258,6 +263,42 @@ def exp_batch(xi: np.ndarray) -> np.ndarray:
     g[:, :3, 3] = np.einsum("kij,kj->ki", V, xi[:, :3])
     g[:, 3, 3] = 1.0
     return g
+
+
+def exp_each(xi: np.ndarray) -> np.ndarray:
+    """e^[ξ_k] of K twists (K×6 → K×4×4), the same floats as ``[exp(x) for x in xi]``.
+
+    :func:`exp`'s plain-float expressions (L&P eq. 3.88) written once over arrays, with the
+    series coefficients of :func:`_series` per twist: the sampled path equals its pose(t)
+    bit for bit (:func:`exp_batch` is the faster matrix form, equal to round-off).
+    """
+    vx, vy, vz, wx, wy, wz = np.asarray(xi, dtype=np.float64).reshape(-1, 6).T
+    a, b, c = np.array([_series(x) for x in np.sqrt(wx * wx + wy * wy + wz * wz).tolist()]
+                       ).reshape(-1, 3).T
+    xx, yy, zz, xy, xz, yz = wx * wx, wy * wy, wz * wz, wx * wy, wx * wz, wy * wz
+    t2 = xx + yy + zz
+    g = np.zeros((len(vx), 4, 4))
+    g[:, :3, :3] = np.stack([1.0 + b * (xx - t2), -a * wz + b * xy, a * wy + b * xz,
+                             a * wz + b * xy, 1.0 + b * (yy - t2), -a * wx + b * yz,
+                             -a * wy + b * xz, a * wx + b * yz, 1.0 + b * (zz - t2)],
+                            axis=-1).reshape(-1, 3, 3)
+    V = ((1.0 + c * (xx - t2), -b * wz + c * xy, b * wy + c * xz),
+         (b * wz + c * xy, 1.0 + c * (yy - t2), -b * wx + c * yz),
+         (-b * wy + c * xz, b * wx + c * yz, 1.0 + c * (zz - t2)))
+    for i, (v0, v1, v2) in enumerate(V):
+        g[:, i, 3] = v0 * vx + v1 * vy + v2 * vz
+    g[:, 3, 3] = 1.0
+    return g
+
+
+def rotation_exp_each(w: np.ndarray) -> np.ndarray:
+    """e^[ω_k] of K vectors (K×3 → K×3×3), the same floats as ``[rotation_exp(x) for x in
+    w]`` (Rodrigues, L&P eq. 3.51; the coefficients of :func:`_series` per vector)."""
+    w = np.asarray(w, dtype=np.float64).reshape(-1, 3)
+    ab = np.array([_series(float(np.linalg.norm(x)))[:2] for x in w]).reshape(-1, 2)
+    W = skew_batch(w)
+    return cast(np.ndarray, np.eye(3) + ab[:, 0, None, None] * W
+                + ab[:, 1, None, None] * (W @ W))
 
 
 def log_batch(g: np.ndarray) -> np.ndarray:
@@ -341,15 +382,18 @@ __all__ = [
     "check_vector",
     "exp",
     "exp_batch",
+    "exp_each",
     "inverse",
     "inverse_batch",
     "log",
     "log_batch",
+    "log_rows",
     "pose_error",
     "project_to_se3",
     "rotation_angle",
     "rotation_angles",
     "rotation_exp",
+    "rotation_exp_each",
     "rotation_log",
     "skew",
     "skew_batch",

@@ -10,8 +10,8 @@ trajectory they assemble — shared by :func:`qprr.resolved_rate` and :func:`qpr
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
@@ -20,8 +20,9 @@ from qprr.backends import Backend
 from qprr.constraints import Constraint
 from qprr.deferred import DeferredChecks
 from qprr.errors import InputError
-from qprr.lie import inverse, log, rotation_angles
+from qprr.lie import log_rows, rotation_angles
 from qprr.limits import JointLimits
+from qprr.paths import Path
 from qprr.robot import Robot
 from qprr.secondary import preferred_rate
 from qprr.solution import Solution
@@ -32,17 +33,43 @@ from qprr.variants import Variant
 
 @dataclass
 class Reference:
-    """The desired motion as the integrators need it: g*(t), ξ(t) and the sample times."""
+    """The desired motion as the integrators need it: g*(t), ξ(t) and the sample times.
+
+    ``stage_poses``: g*(t) at the integrator's stage times between the samples (RK4's
+    t_k + Δt_k/2 and t_k + Δt_k), sampled in one batch; :meth:`pose_at` looks them up.
+    """
 
     t: np.ndarray
     pose: Callable[[float], np.ndarray]
     twist: Callable[[float, int], np.ndarray]  # ξ(t) within segment k = [t_k, t_{k+1}]
     poses: np.ndarray
     node_twists: np.ndarray | None = None  # ξ(t_k) estimates for the sample rates (N, 6)
+    stage_poses: dict[float, np.ndarray] = field(default_factory=dict)
+
+    def pose_at(self, t: float, k: int) -> np.ndarray:
+        """g*(t) for an evaluation in segment k: the sampled pose at t_k, a precomputed stage
+        pose, or :attr:`pose` (t)."""
+        if k < len(self.t) and t == self.t[k]:
+            return cast(np.ndarray, self.poses[k])
+        g = self.stage_poses.get(t)
+        return self.pose(t) if g is None else g
 
 
-def motion_reference(motion: Any, dt: float | None, twist: str, frame: str) -> Reference:
-    """Sample times, g*(t) and ξ(t) for a path (sampled every dt) or for waypoints."""
+def stage_times(t: np.ndarray, stages: Sequence[float]) -> np.ndarray:
+    """The times t_k + c·Δt_k of the stage fractions c over the K segments, (len(stages)·K,):
+    the floats the integrators compute (t + h/2 = t + 0.5h, t + h)."""
+    h = np.diff(t)
+    return np.concatenate([t[:-1] + c * h for c in stages]) if len(stages) else np.empty(0)
+
+
+def motion_reference(motion: Any, dt: float | None, twist: str, frame: str,
+                     stages: Sequence[float] = ()) -> Reference:
+    """Sample times, g*(t) and ξ(t) for a path (sampled every dt) or for waypoints.
+
+    ``stages``: fractions c of the step at which the integrator evaluates between samples
+    (RK4: 0.5, 1.0); g*(t_k + cΔt_k), and the exact twists there, are sampled in one batch
+    with the samples (the same floats as one time at a time).
+    """
     is_path = hasattr(motion, "body_twist") and hasattr(motion, "sample")
     if is_path:
         if dt is None:
@@ -52,16 +79,22 @@ def motion_reference(motion: Any, dt: float | None, twist: str, frame: str) -> R
         if not (hasattr(motion, "twists") and hasattr(motion, "poses")):
             raise InputError("motion", f"expected a qprr path or Waypoints, got {type(motion)}.")
         waypoints = motion if dt is None else _resample(motion, dt)
+    extra = stage_times(waypoints.t, stages)
     if twist == "exact":
         if not is_path:
             raise InputError("twist", "'exact' needs a continuous path; waypoints give 'log' "
                                       "or 'naive' twists.")
         exact = motion.body_twist if frame == "body" else motion.spatial_twist
+        known = dict(zip(np.concatenate([waypoints.t, extra]).tolist(),
+                         _path_twists(motion, np.concatenate([waypoints.t, extra]), frame),
+                         strict=True))
 
         def twist_fn(t: float, k: int) -> np.ndarray:
-            return cast(np.ndarray, exact(t))
+            xi = known.get(t)
+            return cast(np.ndarray, exact(t)) if xi is None else xi
 
         pose_fn = motion.pose
+        nodes = None
     else:
         table = waypoints.twists(method=twist, frame=frame)
 
@@ -73,13 +106,26 @@ def motion_reference(motion: Any, dt: float | None, twist: str, frame: str) -> R
         if is_path and twist == "log":
             # The path knows ξ(t_k) exactly: the sample rates use it (the log twists, exact
             # over each segment, still drive the integration).
-            exact = motion.body_twist if frame == "body" else motion.spatial_twist
-            nodes = np.array([exact(tk) for tk in waypoints.t])
+            nodes = _path_twists(motion, waypoints.t, frame)
         else:
             nodes = node_twists(table, waypoints.t)
-        return Reference(t=waypoints.t, pose=pose_fn, twist=twist_fn, poses=waypoints.poses,
-                          node_twists=nodes)
-    return Reference(t=waypoints.t, pose=pose_fn, twist=twist_fn, poses=waypoints.poses)
+    ref = Reference(t=waypoints.t, pose=pose_fn, twist=twist_fn, poses=waypoints.poses,
+                    node_twists=nodes)
+    if len(extra):
+        batch = motion.poses if isinstance(motion, Path) else \
+            (None if is_path else waypoints.interpolate)
+        g = batch(extra) if batch is not None else [pose_fn(x) for x in extra.tolist()]
+        ref.stage_poses = dict(zip(extra.tolist(), g, strict=True))
+    return ref
+
+
+def _path_twists(path: Any, t: np.ndarray, frame: str) -> np.ndarray:
+    """The path's exact twists at the times t, (len(t), 6): one batch for a qprr Path, the
+    same floats as body_twist(t) (spatial_twist(t)) one time at a time."""
+    if isinstance(path, Path):
+        return path.twists(t, frame)
+    exact = path.body_twist if frame == "body" else path.spatial_twist
+    return np.array([exact(tk) for tk in t.tolist()]).reshape(len(t), 6)
 
 
 def node_twists(segment_twists: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -114,10 +160,22 @@ def _resample(waypoints: Any, dt: float) -> Any:
 
 
 def _error_twist(g: np.ndarray, g_des: np.ndarray, frame: str) -> np.ndarray:
-    """Pose error as a twist: log(g⁻¹g*) in the body frame, log(g*g⁻¹) in the spatial frame."""
-    if frame == "body":
-        return log(inverse(g) @ g_des)
-    return log(g_des @ inverse(g))
+    """Pose error as a twist: log(g⁻¹g*) in the body frame, log(g*g⁻¹) in the spatial frame
+    (L&P eq. 6.6), in plain floats: g⁻¹g* = [[RᵀR*, Rᵀ(p* − p)], [0, 1]] and
+    g*g⁻¹ = [[R*Rᵀ, p* − R*Rᵀp], [0, 1]] (L&P eq. 3.64), then :func:`qprr.lie.log`'s formula
+    (:func:`qprr.lie.log_rows`)."""
+    a = g.tolist()
+    b = g_des.tolist()
+    if frame == "body":  # the rows of RᵀR* and Rᵀ(p* − p)
+        d = (b[0][3] - a[0][3], b[1][3] - a[1][3], b[2][3] - a[2][3])
+        rows = [[a[0][i] * b[0][j] + a[1][i] * b[1][j] + a[2][i] * b[2][j] for j in range(3)]
+                + [a[0][i] * d[0] + a[1][i] * d[1] + a[2][i] * d[2]] for i in range(3)]
+    else:  # the rows of R*Rᵀ and p* − R*Rᵀp
+        rows = [[b[i][0] * a[j][0] + b[i][1] * a[j][1] + b[i][2] * a[j][2] for j in range(3)]
+                for i in range(3)]
+        for i, r in enumerate(rows):
+            r.append(b[i][3] - (r[0] * a[0][3] + r[1] * a[1][3] + r[2] * a[2][3]))
+    return np.array(log_rows(rows[0], rows[1], rows[2]))
 
 
 class RateField:
@@ -142,11 +200,15 @@ class RateField:
         if xi is None:
             xi = self.ref.twist(t, k)
         if self.gain:
-            ref = self.ref  # g*(t): the sampled pose when t is the sample time t_k
-            desired = ref.poses[k] if k < len(ref.t) and t == ref.t[k] else ref.pose(t)
             assert g is not None  # the callers pass the current pose whenever the gain is set
-            xi = xi + self.gain * _error_twist(g, desired, self.frame)
+            xi = xi + self.feedback(t, k, g)
         return xi
+
+    def feedback(self, t: float, k: int, g: np.ndarray) -> np.ndarray:
+        """The closed-loop term K·e(g, t) = K·log(g⁻¹g*(t)) (body; spatial K·log(g*(t)g⁻¹)),
+        with g*(t) the sampled pose at t_k or a precomputed stage pose
+        (:meth:`Reference.pose_at`)."""
+        return self.gain * _error_twist(g, self.ref.pose_at(t, k), self.frame)
 
     def deferred(self) -> DeferredChecks:
         """A block of rows for :meth:`rate`, :data:`~qprr.stepper.CHECK_CHUNK` rows long."""
@@ -167,11 +229,16 @@ class RateField:
         if stepper._validate_each_call:
             stepper.variant.validate(J)
         z = preferred_rate(stepper.secondary, t, q, self.robot.n)
+        xi = self.ref.twist(t, k)
+        if g is not None:  # the closed-loop term, once for the node and the segment twist
+            e = self.feedback(t, k, g)
+            xi = xi + e
+            if node is not None:
+                node = node + e
         if node is not None:
-            self.node_rate = deferred.solve(J, stepper._check_twist(self.twist(t, k, g, node)),
-                                            q, dt, k, z, node_prev)
-        return deferred.solve(J, stepper._check_twist(self.twist(t, k, g)), q, dt, k, z,
-                              qdot_prev)
+            self.node_rate = deferred.solve(J, stepper._check_twist(node), q, dt, k, z,
+                                            node_prev)
+        return deferred.solve(J, stepper._check_twist(xi), q, dt, k, z, qdot_prev)
 
     def __call__(self, t: float, q: np.ndarray, dt: float, k: int,
                  xi: np.ndarray | None = None, qdot_prev: np.ndarray | None = None) -> Solution:

@@ -135,7 +135,10 @@ def resolved_rate(
     q0 = robot.check_q(q0, "q0")  # type: ignore[arg-type]  # None: InputError there
     for c in constraints:
         q0 = c.check_configuration(q0)
-    ref = motion_reference(motion, dt, twist, frame)
+    # RK4's stage times t_k + Δt_k/2, t_k + Δt_k: g*(t) (closed loop) and the exact twist there
+    # sampled in one batch with the samples
+    stages = (0.5, 1.0) if integrator == "rk4" and (gain or twist == "exact") else ()
+    ref = motion_reference(motion, dt, twist, frame, stages)
     field = RateField(robot, ref, variant, frame, limits, gain, trajectory_backend(solver),
                        cross_check, fallback, preserve_direction, secondary)
     prev0 = field.stepper.qdot_prev if qdot0 is None else check_vector(qdot0, robot.n, "qdot0",

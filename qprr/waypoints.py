@@ -297,9 +297,8 @@ class Waypoints:
         k = np.atleast_1d(self.segment_index(a))
         logs = self._step_logs("body")
         tau = (a - self._t[k]) / self._dt[k]
-        out = np.empty((a.size, 4, 4))
-        for i, (kk, ta) in enumerate(zip(k, tau, strict=True)):
-            out[i] = self._poses[kk] @ lie.exp(ta * logs[kk])  # g_k e^{τ ξ_k Δt_k}
+        # g_k e^{τ ξ_k Δt_k}, the same floats as lie.exp one time at a time
+        out: np.ndarray = self._poses[k] @ lie.exp_each(tau[:, None] * logs[k])
         return out[0] if np.ndim(t) == 0 else out
 
     def twist_at(self, t: float | np.ndarray, method: str = "log",

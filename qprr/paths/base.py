@@ -88,17 +88,37 @@ class Path(ABC):
         return self.body_twist(t) if frame == "body" else self.spatial_twist(t)
 
     def poses(self, ts: Sequence[float] | np.ndarray) -> np.ndarray:
-        """g(t) at each time of ``ts``, shape (len(ts), 4, 4)."""
+        """g(t) at each time of ``ts``, shape (len(ts), 4, 4): the same floats as
+        :meth:`pose` at each time (computed in one batch where the path has one)."""
+        return self._pose_batch(self._times(ts))
+
+    def twists(self, ts: Sequence[float] | np.ndarray, frame: str = "body") -> np.ndarray:
+        """ξ(t) at each time of ``ts`` in ``frame``, shape (len(ts), 6): the same floats as
+        :meth:`twist` at each time (the body twists in one batch where the path has one)."""
+        check_choice(frame, FRAMES, "frame")
+        tc = self._times(ts)
+        if frame == "body":
+            return self._body_twist_batch(tc)
+        return np.array([self.spatial_twist(t) for t in tc.tolist()]).reshape(tc.size, 6)
+
+    def _times(self, ts: Sequence[float] | np.ndarray) -> np.ndarray:
+        """ts as a 1-D float64 array of finite times clamped to [0, duration] (:meth:`_time`
+        on each)."""
         a = np.atleast_1d(np.asarray(ts, dtype=np.float64))
         if a.ndim != 1:
             raise InputError("ts", f"expected a 1-D array of times, got shape {a.shape}.")
-        return np.array([self.pose(float(t)) for t in a]).reshape(a.size, 4, 4)
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise InputError("t", f"must be finite, got {float(a[bad[0]])!r}.")
+        return np.clip(a, 0.0, self.duration)
 
-    def twists(self, ts: Sequence[float] | np.ndarray, frame: str = "body") -> np.ndarray:
-        """ξ(t) at each time of ``ts`` in ``frame``, shape (len(ts), 6)."""
-        check_choice(frame, FRAMES, "frame")
-        a = np.atleast_1d(np.asarray(ts, dtype=np.float64))
-        return np.array([self.twist(float(t), frame) for t in a]).reshape(a.size, 6)
+    def _pose_batch(self, tc: np.ndarray) -> np.ndarray:
+        """:meth:`pose` at the clamped times tc (K,), (K, 4, 4); subclasses batch it."""
+        return np.array([self.pose(t) for t in tc.tolist()]).reshape(tc.size, 4, 4)
+
+    def _body_twist_batch(self, tc: np.ndarray) -> np.ndarray:
+        """:meth:`body_twist` at the clamped times tc (K,), (K, 6); subclasses batch it."""
+        return np.array([self.body_twist(t) for t in tc.tolist()]).reshape(tc.size, 6)
 
     def sample(self, dt: float) -> Waypoints:
         """Waypoints at t = 0, dt, 2dt, …, and exactly ``duration`` last.

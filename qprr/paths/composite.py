@@ -151,6 +151,30 @@ class PiecewisePath(Path):
         i, tl = self.locate(t)
         return self.segments[i].spatial_twist(tl)
 
+    def _locate_batch(self, tc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`locate` at K clamped times: segment indices (K,) and local times (K,)."""
+        i = np.clip(np.searchsorted(self.starts, tc, side="right") - 1, 0,
+                    len(self.segments) - 1)
+        durations = np.array([seg.duration for seg in self.segments])
+        return i, np.minimum(np.maximum(tc - self.starts[i], 0.0), durations[i])
+
+    def _pose_batch(self, tc: np.ndarray) -> np.ndarray:
+        """:meth:`pose` at K clamped times, each segment's times in one batch."""
+        return self._per_segment(tc, (4, 4), lambda seg, tl: seg._pose_batch(tl))
+
+    def _body_twist_batch(self, tc: np.ndarray) -> np.ndarray:
+        """:meth:`body_twist` at K clamped times, each segment's times in one batch."""
+        return self._per_segment(tc, (6,), lambda seg, tl: seg._body_twist_batch(tl))
+
+    def _per_segment(self, tc: np.ndarray, shape: tuple[int, ...],
+                     batch: Callable[[Path, np.ndarray], np.ndarray]) -> np.ndarray:
+        index, local = self._locate_batch(tc)
+        out = np.empty((tc.size, *shape))
+        for i in np.unique(index).tolist():
+            rows = index == i
+            out[rows] = batch(self.segments[i], local[rows])
+        return out
+
     def __repr__(self) -> str:
         kinds = [type(s).__name__ for s in self.segments]
         text = ", ".join(kinds) if len(kinds) <= 4 else f"{kinds[0]}, ... ({len(kinds)} segments)"

@@ -89,6 +89,32 @@ class StraightLine(Path):
         R = self.pose(tc)[:3, :3]
         return np.concatenate([sd * (R.T @ self._dp), sd * self._r])
 
+    def _scaling(self, tc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """s(t) and ṡ(t) at the clamped times tc, each from the scalar time scaling (so that
+        the batches below are :meth:`pose` and :meth:`body_twist` bit for bit)."""
+        times = tc.tolist()
+        return (np.array([self.timing.s(t) for t in times], dtype=np.float64),
+                np.array([self.timing.sdot(t) for t in times], dtype=np.float64))
+
+    def _pose_batch(self, tc: np.ndarray) -> np.ndarray:
+        """:meth:`pose` at K clamped times: g0 e^{s_k[ξ]} or (R0 e^{s_k[r]}, p0 + s_k Δp)."""
+        s = self._scaling(tc)[0][:, None]
+        if self.interpolation == "screw":
+            return cast(np.ndarray, self.g0 @ lie.exp_each(s * self._xi))
+        out = np.zeros((tc.size, 4, 4))
+        out[:, :3, :3] = self.g0[:3, :3] @ lie.rotation_exp_each(s * self._r)
+        out[:, :3, 3] = self.g0[:3, 3] + s * self._dp
+        out[:, 3, 3] = 1.0
+        return out
+
+    def _body_twist_batch(self, tc: np.ndarray) -> np.ndarray:
+        """:meth:`body_twist` at K clamped times: ṡ_k ξ or (ṡ_k R_kᵀΔp, ṡ_k r)."""
+        sd = self._scaling(tc)[1][:, None]
+        if self.interpolation == "screw":
+            return cast(np.ndarray, sd * self._xi)
+        Rt = np.swapaxes(self._pose_batch(tc)[:, :3, :3], 1, 2)
+        return np.hstack([sd * (Rt @ self._dp), sd * self._r])
+
     def __repr__(self) -> str:
         return (f"StraightLine(duration={self.duration:g}, timing={self.timing.name!r}, "
                 f"interpolation={self.interpolation!r}, angle={self.angle:.4g})")
@@ -238,11 +264,53 @@ class Circle(Path):
         w_b = np.zeros(3) if self.orientation == "fixed" else alpha_dot * (R.T @ self.normal)
         return np.concatenate([R.T @ pdot, w_b])
 
+    def _angles_batch(self, tc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_angles` at K clamped times (α, α̇, φ), each from the scalar time scaling."""
+        k = 2.0 * math.pi * self.turns
+        times = tc.tolist()
+        alpha = k * np.array([self.timing.s(t) for t in times], dtype=np.float64)
+        alpha_dot = k * np.array([self.timing.sdot(t) for t in times], dtype=np.float64)
+        return alpha, alpha_dot, self.start_angle + alpha
+
+    def _R_batch(self, alpha: np.ndarray) -> np.ndarray:
+        """:meth:`_R` of K angles, (K, 3, 3)."""
+        if self.orientation == "fixed":
+            return np.broadcast_to(self.rotation, (alpha.size, 3, 3))
+        return cast(np.ndarray, lie.rotation_exp_each(alpha[:, None] * self.normal)
+                    @ self.rotation)
+
+    def _pose_batch(self, tc: np.ndarray) -> np.ndarray:
+        """:meth:`pose` at K clamped times."""
+        alpha, _, phi = self._angles_batch(tc)
+        cos, sin = _cos_sin(phi)
+        out = np.zeros((tc.size, 4, 4))
+        out[:, :3, :3] = self._R_batch(alpha)
+        out[:, :3, 3] = self.center + self.radius * (cos * self.u + sin * self.w)
+        out[:, 3, 3] = 1.0
+        return out
+
+    def _body_twist_batch(self, tc: np.ndarray) -> np.ndarray:
+        """:meth:`body_twist` at K clamped times."""
+        alpha, alpha_dot, phi = self._angles_batch(tc)
+        cos, sin = _cos_sin(phi)
+        pdot = (self.radius * alpha_dot)[:, None] * (-sin * self.u + cos * self.w)
+        Rt = np.swapaxes(self._R_batch(alpha), 1, 2)
+        w_b = np.zeros((tc.size, 3)) if self.orientation == "fixed" else \
+            alpha_dot[:, None] * (Rt @ self.normal)
+        return np.hstack([Rt @ pdot[:, :, None], w_b[:, :, None]]).reshape(tc.size, 6)
+
     def __repr__(self) -> str:
         center = [round(float(c), 4) for c in self.center]
         return (f"Circle(center={center}, radius={self.radius:.4g}, "
                 f"duration={self.duration:g}, orientation={self.orientation!r}, "
                 f"turns={self.turns:g})")
+
+
+def _cos_sin(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos φ_k and sin φ_k (K, 1) from :mod:`math`, as the scalar paths compute them."""
+    angles = phi.tolist()
+    return (np.array([math.cos(x) for x in angles])[:, None],
+            np.array([math.sin(x) for x in angles])[:, None])
 
 
 __all__ = ["Circle", "StraightLine"]
