@@ -178,6 +178,29 @@ def _error_twist(g: np.ndarray, g_des: np.ndarray, frame: str) -> np.ndarray:
     return np.array(log_rows(rows[0], rows[1], rows[2]))
 
 
+class SampleKinematics:
+    """J(θ_k) and g(θ_k) at the samples, kept by the evaluations made there (the first of each
+    step) for :func:`assemble_trajectory`, which computes only the samples not kept.
+
+    Args:
+        N: Number of samples.
+        n: Number of joints.
+    """
+
+    def __init__(self, N: int, n: int) -> None:
+        self.J = np.empty((N, 6, n))
+        self.pose = np.empty((N, 4, 4))
+        self.known = np.zeros(N, dtype=bool)
+
+    def keep(self, k: int, J: np.ndarray, g: np.ndarray) -> None:
+        """Sample k's Jacobian (in the trajectory's frame) and pose."""
+        self.J[k], self.pose[k], self.known[k] = J, g, True
+
+    def forget(self, k: int) -> None:
+        """Drop samples k, k + 1, … (the integration takes them up again)."""
+        self.known[k:] = False
+
+
 class RateField:
     """θ̇ = f(t, θ) = J^†(θ)(ξ(t) + K·e(θ, t)), one checked QP per evaluation (through a
     :class:`~qprr.stepper.Stepper`, which keeps the solver model and Jacobian buffer), with the
@@ -192,6 +215,21 @@ class RateField:
         self.stepper = Stepper(robot, variant, limits=limits, frame=frame, solver=backend,
                                cross_check=cross_check, fallback=fallback,
                                preserve_direction=preserve_direction, secondary=secondary)
+        #: Set to keep J(θ_k), g(θ_k) of the evaluations called with ``sample=k``.
+        self.samples: SampleKinematics | None = None
+
+    def _kinematics(self, q: np.ndarray, sample: int | None) -> tuple[np.ndarray,
+                                                                       np.ndarray | None]:
+        """J(q) (the stepper's buffer) and g(q) (None when neither the gain nor a kept sample
+        needs it); ``sample``: keep them as that sample's (:attr:`samples`)."""
+        stepper = self.stepper
+        J = stepper.jacobian(q)
+        keep = sample is not None and self.samples is not None
+        g = stepper.pose() if self.gain or keep else None
+        if keep:
+            assert self.samples is not None and sample is not None and g is not None
+            self.samples.keep(sample, J, g)
+        return J, g
 
     def twist(self, t: float, k: int, g: np.ndarray | None, xi: np.ndarray | None = None
               ) -> np.ndarray:
@@ -216,21 +254,21 @@ class RateField:
 
     def rate(self, t: float, q: np.ndarray, dt: float, k: int, deferred: DeferredChecks,
              node: np.ndarray | None = None, qdot_prev: np.ndarray | None = None,
-             node_prev: np.ndarray | None = None) -> np.ndarray:
+             node_prev: np.ndarray | None = None, sample: int | None = None) -> np.ndarray:
         """θ̇ at time t in segment k, configuration q, step dt: the evaluation of
         :meth:`__call__` with its cross-check deferred to ``deferred``'s next flush. With a
         ``node`` twist, the rate with that twist (and the same J, box and closed-loop term,
         θ̇_prev ``node_prev``) is solved first, into the row before this one, and kept as
-        :attr:`node_rate`."""
+        :attr:`node_rate`. ``sample``: q is θ_k of that sample (see :attr:`samples`)."""
         stepper = self.stepper
         q = stepper._check_q(q)
-        J = stepper.jacobian(q)
-        g = stepper.pose() if self.gain else None
+        J, g = self._kinematics(q, sample)
         if stepper._validate_each_call:
             stepper.variant.validate(J)
         z = preferred_rate(stepper.secondary, t, q, self.robot.n)
         xi = self.ref.twist(t, k)
-        if g is not None:  # the closed-loop term, once for the node and the segment twist
+        if self.gain:  # the closed-loop term, once for the node and the segment twist
+            assert g is not None
             e = self.feedback(t, k, g)
             xi = xi + e
             if node is not None:
@@ -241,21 +279,24 @@ class RateField:
         return deferred.solve(J, stepper._check_twist(xi), q, dt, k, z, qdot_prev)
 
     def __call__(self, t: float, q: np.ndarray, dt: float, k: int,
-                 xi: np.ndarray | None = None, qdot_prev: np.ndarray | None = None) -> Solution:
+                 xi: np.ndarray | None = None, qdot_prev: np.ndarray | None = None, *,
+                 sample: int | None = None) -> Solution:
         """The checked solve at time t in segment k, configuration q, step dt (twist ξ given,
         or that of the reference), preferred rate secondary(t, q), previous rate
-        ``qdot_prev`` (for acceleration limits; None: none)."""
+        ``qdot_prev`` (for acceleration limits; None: none); ``sample`` as in :meth:`rate`."""
         stepper = self.stepper
-        J = stepper.jacobian(q)
-        xi = self.twist(t, k, stepper.pose() if self.gain else None, xi)
+        J, g = self._kinematics(q, sample)
+        xi = self.twist(t, k, g, xi)
         z = preferred_rate(stepper.secondary, t, q, self.robot.n)
         return stepper.solve(J, xi, q, dt, qdot_pref=z, qdot_prev=qdot_prev)
 
 
 def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray],
                         diags: list[tuple[np.ndarray, float, int, float]],
-                        frame: str, method: str) -> JointTrajectory:
-    """Batch diagnostics after the loop: FK, task errors, σ_min and manipulability."""
+                        frame: str, method: str,
+                        kinematics: SampleKinematics | None = None) -> JointTrajectory:
+    """Batch diagnostics after the loop: FK, task errors, σ_min and manipulability (J(θ_k) and
+    g(θ_k) taken from ``kinematics`` where the integration kept them)."""
     N = len(qs)
     n = robot.n
     q = np.array(qs).reshape(N, n)
@@ -269,7 +310,10 @@ def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray],
     poses = np.empty((N, 4, 4))
     desired = np.array(ref.poses[:N], dtype=np.float64).reshape(N, 4, 4)  # g*(t_k) as sampled
     Js = np.empty((N, 6, n))
-    for k in range(N):
+    known = np.zeros(N, dtype=bool) if kinematics is None else kinematics.known[:N]
+    if kinematics is not None:
+        Js[known], poses[known] = kinematics.J[:N][known], kinematics.pose[:N][known]
+    for k in np.flatnonzero(~known).tolist():
         robot.jacobian_into(q[k], Js[k], frame)
         poses[k] = robot.last_pose()
     # the errors of pose_error: ‖p − p*‖ and the angle of RᵀR*, all samples at once
@@ -285,4 +329,5 @@ def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray],
                            solve_time=st, method=method)
 
 
-__all__ = ["RateField", "Reference", "assemble_trajectory", "motion_reference", "node_twists"]
+__all__ = ["RateField", "Reference", "SampleKinematics", "assemble_trajectory", "motion_reference",
+           "node_twists", "stage_times"]

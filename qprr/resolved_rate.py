@@ -27,6 +27,7 @@ from qprr.kernel import as_constraints, euler
 from qprr.limits import JointLimits
 from qprr.reference import (
     RateField,
+    SampleKinematics,
     assemble_trajectory,
     motion_reference,
 )
@@ -149,8 +150,9 @@ def resolved_rate(
         step = partial(_rk45_step, rtol=rtol, atol=atol)
     else:
         step = {"euler": _euler_step, "rk4": _rk4_step}[integrator]
+    field.samples = SampleKinematics(len(ref.t), robot.n)  # J(θ_k), g(θ_k) for the result
     qs, sols, error = _integrate_fixed(field, ref.t, q0, box, step, progress, prev0)
-    traj = assemble_trajectory(robot, ref, qs, sols, frame, method)
+    traj = assemble_trajectory(robot, ref, qs, sols, frame, method, field.samples)
     if error is not None:
         error.partial = traj
         error.step = len(qs) - 1
@@ -243,12 +245,16 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
     chain, nchain = [rest], [rest]  # θ̇_prev of step k's first evaluation, of node rate k
     pending = [rest, rest]  # this step's first rate and node rate
 
+    samples = getattr(field, "samples", None)  # J(θ_k), g(θ_k) kept for the result
+
     def checked_rate(tt: float, x: np.ndarray, hh: float, kk: int,
                      prev: np.ndarray) -> np.ndarray:
+        at: dict[str, Any] = {"sample": kk} if first[0] and samples is not None else {}
         if first[0] and nodes is not None:
-            checked.append(field(tt, x, hh, kk, nodes[kk], qdot_prev=nchain[kk]))
+            checked.append(field(tt, x, hh, kk, nodes[kk], qdot_prev=nchain[kk], **at))
             pending[1] = checked[-1].qdot
-        sol = field(tt, x, hh, kk, qdot_prev=prev)
+            at = {}
+        sol = field(tt, x, hh, kk, qdot_prev=prev, **at)
         checked.append(sol)
         if first[0]:
             pending[0] = sol.qdot
@@ -259,7 +265,8 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
                       prev: np.ndarray) -> np.ndarray:
         node = nodes[kk] if first[0] and nodes is not None else None
         assert deferred is not None  # (used only when stages is set)
-        out = field.rate(tt, x, hh, kk, deferred, node, prev, nchain[kk])
+        out = field.rate(tt, x, hh, kk, deferred, node, prev, nchain[kk],
+                         kk if first[0] else None)
         if first[0]:
             pending[:] = [out, out if node is None else field.node_rate]
         first[0] = False
@@ -325,15 +332,18 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
         if failure is not None or bad is None:
             break
         del qs[bad + 1:], chain[bad + 1:], nchain[bad + 1:]
+        if samples is not None:
+            samples.forget(bad + 1)
         del diags[bad:]
         k = redo = bad
     done = [d for d in diags if d is not None]
     if failure is not None:
         return qs, done, failure
+    at: dict[str, Any] = {} if samples is None else {"sample": len(t) - 1}
     try:  # the rate at the last sample, for the spline's end condition
-        s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1, qdot_prev=chain[-1]) \
+        s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1, qdot_prev=chain[-1], **at) \
             if nodes is None else field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1,
-                                        nodes[len(t) - 1], qdot_prev=nchain[-1])
+                                        nodes[len(t) - 1], qdot_prev=nchain[-1], **at)
         done.append((s.qdot, s.deviation, s.n_active, s.solve_time))
     except QprrError as err:
         return qs, done, err

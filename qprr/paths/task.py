@@ -89,16 +89,9 @@ class StraightLine(Path):
         R = self.pose(tc)[:3, :3]
         return np.concatenate([sd * (R.T @ self._dp), sd * self._r])
 
-    def _scaling(self, tc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """s(t) and ṡ(t) at the clamped times tc, each from the scalar time scaling (so that
-        the batches below are :meth:`pose` and :meth:`body_twist` bit for bit)."""
-        times = tc.tolist()
-        return (np.array([self.timing.s(t) for t in times], dtype=np.float64),
-                np.array([self.timing.sdot(t) for t in times], dtype=np.float64))
-
     def _pose_batch(self, tc: np.ndarray) -> np.ndarray:
         """:meth:`pose` at K clamped times: g0 e^{s_k[ξ]} or (R0 e^{s_k[r]}, p0 + s_k Δp)."""
-        s = self._scaling(tc)[0][:, None]
+        s = _scaling(self.timing, tc)[0][:, None]
         if self.interpolation == "screw":
             return cast(np.ndarray, self.g0 @ lie.exp_each(s * self._xi))
         out = np.zeros((tc.size, 4, 4))
@@ -109,7 +102,7 @@ class StraightLine(Path):
 
     def _body_twist_batch(self, tc: np.ndarray) -> np.ndarray:
         """:meth:`body_twist` at K clamped times: ṡ_k ξ or (ṡ_k R_kᵀΔp, ṡ_k r)."""
-        sd = self._scaling(tc)[1][:, None]
+        sd = _scaling(self.timing, tc)[1][:, None]
         if self.interpolation == "screw":
             return cast(np.ndarray, sd * self._xi)
         Rt = np.swapaxes(self._pose_batch(tc)[:, :3, :3], 1, 2)
@@ -267,10 +260,8 @@ class Circle(Path):
     def _angles_batch(self, tc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`_angles` at K clamped times (α, α̇, φ), each from the scalar time scaling."""
         k = 2.0 * math.pi * self.turns
-        times = tc.tolist()
-        alpha = k * np.array([self.timing.s(t) for t in times], dtype=np.float64)
-        alpha_dot = k * np.array([self.timing.sdot(t) for t in times], dtype=np.float64)
-        return alpha, alpha_dot, self.start_angle + alpha
+        s, sdot = _scaling(self.timing, tc)
+        return k * s, k * sdot, self.start_angle + k * s
 
     def _R_batch(self, alpha: np.ndarray) -> np.ndarray:
         """:meth:`_R` of K angles, (K, 3, 3)."""
@@ -304,6 +295,15 @@ class Circle(Path):
         return (f"Circle(center={center}, radius={self.radius:.4g}, "
                 f"duration={self.duration:g}, orientation={self.orientation!r}, "
                 f"turns={self.turns:g})")
+
+
+def _scaling(timing: TimeScaling, tc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """s(t) = σ(τ) and ṡ(t) = σ′(τ)/T at K times, τ = clip(t/T, 0, 1), with the profile
+    evaluated on each τ as a float: the floats of ``timing.s(t)`` and ``timing.sdot(t)``."""
+    tau = np.clip(tc / timing.duration, 0.0, 1.0).tolist()
+    profile, T = timing.profile, timing.duration
+    return (np.array([float(profile.s(x)) for x in tau]),
+            np.array([float(profile.ds(x)) / T for x in tau]))
 
 
 def _cos_sin(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
