@@ -164,18 +164,27 @@ def _error_twist(g: np.ndarray, g_des: np.ndarray, frame: str) -> np.ndarray:
     (L&P eq. 6.6), in plain floats: g⁻¹g* = [[RᵀR*, Rᵀ(p* − p)], [0, 1]] and
     g*g⁻¹ = [[R*Rᵀ, p* − R*Rᵀp], [0, 1]] (L&P eq. 3.64), then :func:`qprr.lie.log`'s formula
     (:func:`qprr.lie.log_rows`)."""
-    a = g.tolist()
-    b = g_des.tolist()
-    if frame == "body":  # the rows of RᵀR* and Rᵀ(p* − p)
-        d = (b[0][3] - a[0][3], b[1][3] - a[1][3], b[2][3] - a[2][3])
-        rows = [[a[0][i] * b[0][j] + a[1][i] * b[1][j] + a[2][i] * b[2][j] for j in range(3)]
-                + [a[0][i] * d[0] + a[1][i] * d[1] + a[2][i] * d[2]] for i in range(3)]
-    else:  # the rows of R*Rᵀ and p* − R*Rᵀp
-        rows = [[b[i][0] * a[j][0] + b[i][1] * a[j][1] + b[i][2] * a[j][2] for j in range(3)]
-                for i in range(3)]
-        for i, r in enumerate(rows):
-            r.append(b[i][3] - (r[0] * a[0][3] + r[1] * a[1][3] + r[2] * a[2][3]))
-    return np.array(log_rows(rows[0], rows[1], rows[2]))
+    (a00, a01, a02, ax), (a10, a11, a12, ay), (a20, a21, a22, az), _ = g.tolist()
+    (b00, b01, b02, bx), (b10, b11, b12, by), (b20, b21, b22, bz), _ = g_des.tolist()
+    if frame == "body":  # RᵀR* and Rᵀ(p* − p)
+        dx, dy, dz = bx - ax, by - ay, bz - az
+        return np.array(log_rows(
+            [a00 * b00 + a10 * b10 + a20 * b20, a00 * b01 + a10 * b11 + a20 * b21,
+             a00 * b02 + a10 * b12 + a20 * b22, a00 * dx + a10 * dy + a20 * dz],
+            [a01 * b00 + a11 * b10 + a21 * b20, a01 * b01 + a11 * b11 + a21 * b21,
+             a01 * b02 + a11 * b12 + a21 * b22, a01 * dx + a11 * dy + a21 * dz],
+            [a02 * b00 + a12 * b10 + a22 * b20, a02 * b01 + a12 * b11 + a22 * b21,
+             a02 * b02 + a12 * b12 + a22 * b22, a02 * dx + a12 * dy + a22 * dz]))
+    # R*Rᵀ = C and p* − Cp
+    c00, c01, c02 = b00 * a00 + b01 * a01 + b02 * a02, b00 * a10 + b01 * a11 + b02 * a12, \
+        b00 * a20 + b01 * a21 + b02 * a22
+    c10, c11, c12 = b10 * a00 + b11 * a01 + b12 * a02, b10 * a10 + b11 * a11 + b12 * a12, \
+        b10 * a20 + b11 * a21 + b12 * a22
+    c20, c21, c22 = b20 * a00 + b21 * a01 + b22 * a02, b20 * a10 + b21 * a11 + b22 * a12, \
+        b20 * a20 + b21 * a21 + b22 * a22
+    return np.array(log_rows([c00, c01, c02, bx - (c00 * ax + c01 * ay + c02 * az)],
+                             [c10, c11, c12, by - (c10 * ax + c11 * ay + c12 * az)],
+                             [c20, c21, c22, bz - (c20 * ax + c21 * ay + c22 * az)]))
 
 
 class SampleKinematics:

@@ -280,13 +280,14 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
         sols, tags, bad = deferred.flush()
         keep = tags < (limit if bad is None else min(bad, limit))  # (a failing step's
         tags = tags[keep]  # rows before its failing row go too)
-        if len(tags):
+        if len(tags):  # the steps' rows are runs of one tag: _diag on each run, in one go
             starts = np.flatnonzero(np.r_[True, tags[1:] != tags[:-1]])
-            ends = np.r_[starts[1:], len(tags)]
-            n_active = sols.n_active
-            for i0, i1 in zip(starts, ends, strict=True):
-                diags[int(tags[i0])] = _diag(sols.qdot[i0:i1], sols.deviation[i0:i1],
-                                             n_active[i0:i1], sols.solve_time[i0:i1])
+            first_rate = sols.qdot[starts]
+            dev = np.maximum.reduceat(sols.deviation, starts).tolist()
+            n_act = np.maximum.reduceat(sols.n_active, starts).tolist()
+            st = np.add.reduceat(sols.solve_time, starts).tolist()
+            for i, tag in enumerate(tags[starts].tolist()):
+                diags[tag] = (first_rate[i], float(dev[i]), int(n_act[i]), float(st[i]))
         return bad
 
     k = 0
