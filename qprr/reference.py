@@ -227,12 +227,17 @@ class RateField:
         #: Set to keep J(θ_k), g(θ_k) of the evaluations called with ``sample=k``.
         self.samples: SampleKinematics | None = None
 
-    def _kinematics(self, q: np.ndarray, sample: int | None) -> tuple[np.ndarray,
-                                                                       np.ndarray | None]:
+    def _kinematics(self, q: np.ndarray, sample: int | None, checked: bool = False
+                    ) -> tuple[np.ndarray, np.ndarray | None]:
         """J(q) (the stepper's buffer) and g(q) (None when neither the gain nor a kept sample
-        needs it); ``sample``: keep them as that sample's (:attr:`samples`)."""
+        needs it); ``sample``: keep them as that sample's (:attr:`samples`); ``checked``: q is
+        already a checked configuration."""
         stepper = self.stepper
-        J = stepper.jacobian(q)
+        if checked:
+            self.robot.jacobian_into(q, stepper._J, self.frame)
+            J = stepper._J
+        else:
+            J = stepper.jacobian(q)
         keep = sample is not None and self.samples is not None
         g = stepper.pose() if self.gain or keep else None
         if keep:
@@ -271,7 +276,7 @@ class RateField:
         :attr:`node_rate`. ``sample``: q is θ_k of that sample (see :attr:`samples`)."""
         stepper = self.stepper
         q = stepper._check_q(q)
-        J, g = self._kinematics(q, sample)
+        J, g = self._kinematics(q, sample, checked=True)
         if stepper._validate_each_call:
             stepper.variant.validate(J)
         z = preferred_rate(stepper.secondary, t, q, self.robot.n)

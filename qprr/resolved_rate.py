@@ -186,8 +186,8 @@ def _rk4_step(rate: Rate, k: int, t: float, q: np.ndarray, h: float,
     would leave them falls back to a limit-respecting Euler step. k₁ has θ̇_prev = ``prev``
     (the step before's k₁), the stages k₂…k₄ θ̇_prev = k₁ (no stage is more than h after t_k).
     """
-    clip: Callable[[np.ndarray], np.ndarray] = (
-        (lambda x: x) if box is None else (lambda x: np.clip(x, box[0], box[1])))
+    clip: Callable[[np.ndarray], np.ndarray] = (  # (np.clip's values, without its wrapper)
+        (lambda x: x) if box is None else (lambda x: np.minimum(np.maximum(x, box[0]), box[1])))
     k1 = rate(t, q, h, k, prev)
     k2 = rate(t + h / 2, clip(q + h / 2 * k1), h, k, k1)
     k3 = rate(t + h / 2, clip(q + h / 2 * k2), h, k, k1)
