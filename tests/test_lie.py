@@ -175,3 +175,27 @@ def test_exp_and_log_to_round_off_against_40_digits(theta):
                                                      (1, 0))])
         for log in (lie.log, lambda h: lie.log_batch(h[None])[0]):
             np.testing.assert_allclose(log(g), ref, rtol=0, atol=4e-15)
+
+
+@pytest.mark.parametrize("angle", ANGLES)
+def test_exp_each_and_rotation_exp_each_are_the_scalar_exps_bit_for_bit(angle):
+    """The batches of the sampled paths: the floats of exp / rotation_exp one at a time (so a
+    sampled path equals its pose(t)), both close to expm."""
+    xis = _twists(angle)
+    g = lie.exp_each(xis)
+    R = lie.rotation_exp_each(xis[:, 3:])
+    for xi, gk, Rk in zip(xis, g, R, strict=True):
+        np.testing.assert_array_equal(gk, lie.exp(xi))
+        np.testing.assert_array_equal(Rk, lie.rotation_exp(xi[3:]))
+        np.testing.assert_allclose(gk, expm(hat(xi)), atol=1e-12)
+    assert lie.exp_each(np.zeros((0, 6))).shape == (0, 4, 4)
+
+
+def test_log_rows_is_log_of_the_rows():
+    rng = np.random.default_rng(3)
+    for xi in rng.normal(size=(20, 6)):
+        g = lie.exp(xi)
+        rows = g.tolist()
+        np.testing.assert_array_equal(np.array(lie.log_rows(rows[0], rows[1], rows[2])),
+                                      lie.log(g))
+        np.testing.assert_allclose(lie.exp(lie.log(g)), g, atol=1e-12)

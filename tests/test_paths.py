@@ -480,3 +480,22 @@ def test_joint_spline_end_velocities_and_validation() -> None:
         JointSplineMotion([0.0, 1.0], [[0.0], [math.nan]])
     with pytest.raises(InputError):
         JointSplineMotion([0.0, 1.0], np.zeros((2, 2)), qdot_end=[1.0])
+
+
+@pytest.mark.parametrize("name", list(PATHS))
+def test_batched_poses_and_twists_are_the_scalar_ones_bit_for_bit(name: str) -> None:
+    """poses/twists (and so sample) evaluate each segment in one batch: the same floats as
+    pose(t), body_twist(t) and spatial_twist(t) one time at a time, also outside [0, T] (clamped)
+    and at the joins."""
+    path = PATHS[name]()
+    ts = np.concatenate([np.linspace(-0.2, path.duration + 0.2, 57), [0.0, path.duration]])
+    if isinstance(path, PiecewisePath):
+        ts = np.concatenate([ts, path.join_times, np.nextafter(path.join_times, 0.0)])
+    np.testing.assert_array_equal(path.poses(ts), np.stack([path.pose(t) for t in ts]))
+    np.testing.assert_array_equal(path.twists(ts), np.stack([path.body_twist(t) for t in ts]))
+    np.testing.assert_array_equal(path.twists(ts, "spatial"),
+                                  np.stack([path.spatial_twist(t) for t in ts]))
+    assert path.poses([]).shape == (0, 4, 4) and path.twists([]).shape == (0, 6)
+    with pytest.raises(InputError) as info:
+        path.poses([0.1, float("nan")])
+    assert info.value.argument == "t"
