@@ -202,7 +202,8 @@ class SampleKinematics:
         self.known = np.zeros(N, dtype=bool)
 
     def keep(self, k: int, J: np.ndarray, g: np.ndarray) -> None:
-        """Sample k's Jacobian (in the trajectory's frame) and pose."""
+        """Sample k's Jacobian J(θ_k) (6×n, rows (v, ω); body J^b or spatial J^s, the
+        trajectory's frame) and pose g(θ_k)."""
         self.J[k], self.pose[k], self.known[k] = J, g, True
 
     def forget(self, k: int) -> None:

@@ -499,3 +499,28 @@ def test_batched_poses_and_twists_are_the_scalar_ones_bit_for_bit(name: str) -> 
     with pytest.raises(InputError) as info:
         path.poses([0.1, float("nan")])
     assert info.value.argument == "t"
+
+
+def test_a_subclass_that_overrides_pose_is_sampled_with_its_own_pose() -> None:
+    """The batches are the class's own: a subclass overriding pose (or body_twist) only is
+    sampled one time at a time, so poses/twists/sample never bypass the override."""
+
+    class Raised(StraightLine):
+        def pose(self, t: float) -> np.ndarray:
+            g = super().pose(t).copy()
+            g[2, 3] += 1.0
+            return g
+
+    class Slower(StraightLine):
+        def body_twist(self, t: float) -> np.ndarray:
+            return 0.5 * super().body_twist(t)
+
+    ts = np.linspace(0.0, 1.5, 7)
+    for cls in (Raised, Slower):
+        path = cls(G0, G1, 1.5, interpolation="decoupled")
+        np.testing.assert_array_equal(path.poses(ts), np.stack([path.pose(t) for t in ts]))
+        np.testing.assert_array_equal(path.twists(ts),
+                                      np.stack([path.body_twist(t) for t in ts]))
+        joined = PiecewisePath([path])
+        np.testing.assert_array_equal(joined.poses(ts), path.poses(ts))
+    assert Raised(G0, G1, 1.5).sample(0.5).poses[0, 2, 3] == pytest.approx(G0[2, 3] + 1.0)

@@ -90,7 +90,7 @@ class Path(ABC):
     def poses(self, ts: Sequence[float] | np.ndarray) -> np.ndarray:
         """g(t) at each time of ``ts``, shape (len(ts), 4, 4): the same floats as
         :meth:`pose` at each time (computed in one batch where the path has one)."""
-        return self._pose_batch(self._times(ts))
+        return self._poses_at(self._times(ts))
 
     def twists(self, ts: Sequence[float] | np.ndarray, frame: str = "body") -> np.ndarray:
         """ξ(t) at each time of ``ts`` in ``frame``, shape (len(ts), 6): the same floats as
@@ -98,7 +98,7 @@ class Path(ABC):
         check_choice(frame, FRAMES, "frame")
         tc = self._times(ts)
         if frame == "body":
-            return self._body_twist_batch(tc)
+            return self._body_twists_at(tc)
         return np.array([self.spatial_twist(t) for t in tc.tolist()]).reshape(tc.size, 6)
 
     def _times(self, ts: Sequence[float] | np.ndarray) -> np.ndarray:
@@ -111,6 +111,19 @@ class Path(ABC):
         if bad.size:
             raise InputError("t", f"must be finite, got {float(a[bad[0]])!r}.")
         return np.clip(a, 0.0, self.duration)
+
+    def _poses_at(self, tc: np.ndarray) -> np.ndarray:
+        """:meth:`pose` at the clamped times tc: the batch, unless a subclass overrides
+        :meth:`pose` below the class that batches it (then one time at a time)."""
+        if _batch_is_own(type(self), "pose", "_pose_batch"):
+            return self._pose_batch(tc)
+        return Path._pose_batch(self, tc)
+
+    def _body_twists_at(self, tc: np.ndarray) -> np.ndarray:
+        """:meth:`body_twist` at the clamped times tc, as :meth:`_poses_at`."""
+        if _batch_is_own(type(self), "body_twist", "_body_twist_batch"):
+            return self._body_twist_batch(tc)
+        return Path._body_twist_batch(self, tc)
 
     def _pose_batch(self, tc: np.ndarray) -> np.ndarray:
         """:meth:`pose` at the clamped times tc (K,), (K, 4, 4); subclasses batch it."""
@@ -131,6 +144,15 @@ class Path(ABC):
         """
         ts = sample_times(self.duration, dt)
         return Waypoints(ts, self.poses(ts))
+
+
+def _batch_is_own(cls: type, scalar: str, batch: str) -> bool:
+    """Does ``cls``'s batch method come from the class that defines its scalar method, or from
+    a subclass of it? (A subclass that overrides only the scalar method is not batched.)"""
+    def owner(name: str) -> type:
+        return next(c for c in cls.__mro__ if name in c.__dict__)
+
+    return issubclass(owner(batch), owner(scalar))
 
 
 __all__ = ["JOIN_TOL", "LINE_PI_TOL", "Path"]

@@ -160,11 +160,11 @@ class PiecewisePath(Path):
 
     def _pose_batch(self, tc: np.ndarray) -> np.ndarray:
         """:meth:`pose` at K clamped times, each segment's times in one batch."""
-        return self._per_segment(tc, (4, 4), lambda seg, tl: seg._pose_batch(tl))
+        return self._per_segment(tc, (4, 4), lambda seg, tl: seg._poses_at(tl))
 
     def _body_twist_batch(self, tc: np.ndarray) -> np.ndarray:
         """:meth:`body_twist` at K clamped times, each segment's times in one batch."""
-        return self._per_segment(tc, (6,), lambda seg, tl: seg._body_twist_batch(tl))
+        return self._per_segment(tc, (6,), lambda seg, tl: seg._body_twists_at(tl))
 
     def _per_segment(self, tc: np.ndarray, shape: tuple[int, ...],
                      batch: Callable[[Path, np.ndarray], np.ndarray]) -> np.ndarray:

@@ -105,7 +105,7 @@ class StraightLine(Path):
         sd = _scaling(self.timing, tc)[1][:, None]
         if self.interpolation == "screw":
             return cast(np.ndarray, sd * self._xi)
-        Rt = np.swapaxes(self._pose_batch(tc)[:, :3, :3], 1, 2)
+        Rt = np.swapaxes(self._poses_at(tc)[:, :3, :3], 1, 2)
         return np.hstack([sd * (Rt @ self._dp), sd * self._r])
 
     def __repr__(self) -> str:
