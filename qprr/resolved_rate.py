@@ -27,6 +27,7 @@ from qprr.kernel import as_constraints, euler
 from qprr.limits import JointLimits
 from qprr.reference import (
     RateField,
+    SampleKinematics,
     assemble_trajectory,
     motion_reference,
 )
@@ -135,7 +136,10 @@ def resolved_rate(
     q0 = robot.check_q(q0, "q0")  # type: ignore[arg-type]  # None: InputError there
     for c in constraints:
         q0 = c.check_configuration(q0)
-    ref = motion_reference(motion, dt, twist, frame)
+    # RK4's stage times t_k + Δt_k/2, t_k + Δt_k: g*(t) (closed loop) and the exact twist there
+    # sampled in one batch with the samples
+    stages = (0.5, 1.0) if integrator == "rk4" and (gain or twist == "exact") else ()
+    ref = motion_reference(motion, dt, twist, frame, stages)
     field = RateField(robot, ref, variant, frame, limits, gain, trajectory_backend(solver),
                        cross_check, fallback, preserve_direction, secondary)
     prev0 = field.stepper.qdot_prev if qdot0 is None else check_vector(qdot0, robot.n, "qdot0",
@@ -146,8 +150,9 @@ def resolved_rate(
         step = partial(_rk45_step, rtol=rtol, atol=atol)
     else:
         step = {"euler": _euler_step, "rk4": _rk4_step}[integrator]
+    field.samples = SampleKinematics(len(ref.t), robot.n)  # J(θ_k), g(θ_k) for the result
     qs, sols, error = _integrate_fixed(field, ref.t, q0, box, step, progress, prev0)
-    traj = assemble_trajectory(robot, ref, qs, sols, frame, method)
+    traj = assemble_trajectory(robot, ref, qs, sols, frame, method, field.samples)
     if error is not None:
         error.partial = traj
         error.step = len(qs) - 1
@@ -181,8 +186,8 @@ def _rk4_step(rate: Rate, k: int, t: float, q: np.ndarray, h: float,
     would leave them falls back to a limit-respecting Euler step. k₁ has θ̇_prev = ``prev``
     (the step before's k₁), the stages k₂…k₄ θ̇_prev = k₁ (no stage is more than h after t_k).
     """
-    clip: Callable[[np.ndarray], np.ndarray] = (
-        (lambda x: x) if box is None else (lambda x: np.clip(x, box[0], box[1])))
+    clip: Callable[[np.ndarray], np.ndarray] = (  # (np.clip's values, without its wrapper)
+        (lambda x: x) if box is None else (lambda x: np.minimum(np.maximum(x, box[0]), box[1])))
     k1 = rate(t, q, h, k, prev)
     k2 = rate(t + h / 2, clip(q + h / 2 * k1), h, k, k1)
     k3 = rate(t + h / 2, clip(q + h / 2 * k2), h, k, k1)
@@ -240,12 +245,16 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
     chain, nchain = [rest], [rest]  # θ̇_prev of step k's first evaluation, of node rate k
     pending = [rest, rest]  # this step's first rate and node rate
 
+    samples = getattr(field, "samples", None)  # J(θ_k), g(θ_k) kept for the result
+
     def checked_rate(tt: float, x: np.ndarray, hh: float, kk: int,
                      prev: np.ndarray) -> np.ndarray:
+        at: dict[str, Any] = {"sample": kk} if first[0] and samples is not None else {}
         if first[0] and nodes is not None:
-            checked.append(field(tt, x, hh, kk, nodes[kk], qdot_prev=nchain[kk]))
+            checked.append(field(tt, x, hh, kk, nodes[kk], qdot_prev=nchain[kk], **at))
             pending[1] = checked[-1].qdot
-        sol = field(tt, x, hh, kk, qdot_prev=prev)
+            at = {}
+        sol = field(tt, x, hh, kk, qdot_prev=prev, **at)
         checked.append(sol)
         if first[0]:
             pending[0] = sol.qdot
@@ -256,7 +265,8 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
                       prev: np.ndarray) -> np.ndarray:
         node = nodes[kk] if first[0] and nodes is not None else None
         assert deferred is not None  # (used only when stages is set)
-        out = field.rate(tt, x, hh, kk, deferred, node, prev, nchain[kk])
+        out = field.rate(tt, x, hh, kk, deferred, node, prev, nchain[kk],
+                         kk if first[0] else None)
         if first[0]:
             pending[:] = [out, out if node is None else field.node_rate]
         first[0] = False
@@ -270,13 +280,14 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
         sols, tags, bad = deferred.flush()
         keep = tags < (limit if bad is None else min(bad, limit))  # (a failing step's
         tags = tags[keep]  # rows before its failing row go too)
-        if len(tags):
+        if len(tags):  # the steps' rows are runs of one tag: _diag on each run, in one go
             starts = np.flatnonzero(np.r_[True, tags[1:] != tags[:-1]])
-            ends = np.r_[starts[1:], len(tags)]
-            n_active = sols.n_active
-            for i0, i1 in zip(starts, ends, strict=True):
-                diags[int(tags[i0])] = _diag(sols.qdot[i0:i1], sols.deviation[i0:i1],
-                                             n_active[i0:i1], sols.solve_time[i0:i1])
+            first_rate = sols.qdot[starts]
+            dev = np.maximum.reduceat(sols.deviation, starts).tolist()
+            n_act = np.maximum.reduceat(sols.n_active, starts).tolist()
+            st = np.add.reduceat(sols.solve_time, starts).tolist()
+            for i, tag in enumerate(tags[starts].tolist()):
+                diags[tag] = (first_rate[i], float(dev[i]), int(n_act[i]), float(st[i]))
         return bad
 
     k = 0
@@ -322,15 +333,18 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
         if failure is not None or bad is None:
             break
         del qs[bad + 1:], chain[bad + 1:], nchain[bad + 1:]
+        if samples is not None:
+            samples.forget(bad + 1)
         del diags[bad:]
         k = redo = bad
     done = [d for d in diags if d is not None]
     if failure is not None:
         return qs, done, failure
+    at: dict[str, Any] = {} if samples is None else {"sample": len(t) - 1}
     try:  # the rate at the last sample, for the spline's end condition
-        s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1, qdot_prev=chain[-1]) \
+        s = field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1, qdot_prev=chain[-1], **at) \
             if nodes is None else field(t[-1], qs[-1], t[-1] - t[-2], len(t) - 1,
-                                        nodes[len(t) - 1], qdot_prev=nchain[-1])
+                                        nodes[len(t) - 1], qdot_prev=nchain[-1], **at)
         done.append((s.qdot, s.deviation, s.n_active, s.solve_time))
     except QprrError as err:
         return qs, done, err
