@@ -134,7 +134,8 @@ def test_log_and_log_batch_invert_exp_near_zero_and_pi(angle):
         one = lie.log(g)
         # ω from (R − Rᵀ)/(2 sin θ) carries ε/sin θ of round-off next to π (1.2e-12 between
         # the two at θ = π − 1e-3 with numpy 1.24's kernels)
-        tol = max(1e-13, 20 * np.finfo(float).eps / abs(np.sin(angle)))
+        tol = 1e-13 if angle < np.pi / 2 else max(1e-13, 20 * np.finfo(float).eps
+                                                   / abs(np.sin(angle)))
         np.testing.assert_allclose(xi, one, rtol=0, atol=tol)
         np.testing.assert_allclose(expm(hat(one)), g, atol=1e-12)
         assert np.linalg.norm(one[3:]) == pytest.approx(angle, abs=1e-9)
