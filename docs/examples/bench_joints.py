@@ -4,11 +4,14 @@ Run from the repository root: ``python docs/examples/bench_joints.py`` (about 15
 chains of n = 7, 14, 28 and 56 hinge joints (axes alternating z, y, x; links of 1/n m, so
 that every chain reaches about 1 m), written as MJCF here, follow the same smooth body twists
 for 300 steps of 1 ms with ``Damped(rho=0.05)`` and velocity limits of 2 rad/s (none
-active: the QP's answer is the closed form's). Methods interleaved, best of several runs:
+active: the QP's answer is the closed form's). Methods interleaved, best of several runs, timed
+as this thread's CPU time (``time.thread_time``: on a shared machine, time the process spends
+waiting for a core does not count):
 
 * numpy: ``robot.jacobian_into``, θ̇ = Jᵀ solve(JJᵀ + ρ²I, ξ), Euler — a 6×6 system at every n;
 * ``Stepper.run`` with its cross-check, and with ``cross_check="off"``;
-* the backend's own time (``Solution.solve_time``: DAQP's update and solve of the n×n QP);
+* the backend's own time (``Solution.solve_time``, wall clock: DAQP's update and solve of the
+  n×n QP; the median over a run's steps, the least over the runs);
 * the same DAQP backend (``qprr.fast_backend("daqp")``, its model kept) on the same steps'
   damped objective in residual form, x = (θ̇, r): min ½‖r‖² + ½ρ²‖θ̇‖² s.t. Jθ̇ + r = ξ, the
   box on θ̇ only — a constant diagonal Hessian and m equality rows instead of the n×n
@@ -91,14 +94,18 @@ def measure(path: Path, n: int) -> tuple[float, ...]:
             q = q + DT * (J.T @ np.linalg.solve(J @ J.T + damping, xi[k]))
         return q
 
-    methods = {"numpy": numpy_loop, "run": lambda: checked.run(q0, xi),
-               "run, check off": lambda: unchecked.run(q0, xi)}
+    own: list[float] = []  # DAQP's own time, median over a run's steps (wall clock, µs)
+
+    def run() -> None:
+        own.append(float(np.median(checked.run(q0, xi)[1].solve_time)) * 1e6)
+
+    methods = {"numpy": numpy_loop, "run": run, "run, check off": lambda: unchecked.run(q0, xi)}
     best = dict.fromkeys(methods, np.inf)
     for _ in range(ROUNDS):
         for name, method in methods.items():
-            start = time.perf_counter()
+            start = time.thread_time()
             method()
-            best[name] = min(best[name], (time.perf_counter() - start) / STEPS * 1e6)
+            best[name] = min(best[name], (time.thread_time() - start) / STEPS * 1e6)
     q, sols = checked.run(q0, xi)
     assert not sols.active.any(), "a bound became active: the comparison assumes none"
     Js = np.empty((STEPS, 6, n))
@@ -108,10 +115,9 @@ def measure(path: Path, n: int) -> tuple[float, ...]:
     best_residual, gap_forms = np.inf, 0.0
     for _ in range(ROUNDS):
         qdot, times = residual_form(Js, xi, lb, ub)
-        best_residual = min(best_residual, float(np.median(times)) * 1e6)
+        best_residual = min(best_residual, float(np.median(times)) * 1e6)  # (as `own`)
         gap_forms = float(np.max(np.abs(qdot - sols.qdot)))
-    return (n, best["numpy"], best["run"], best["run, check off"],
-            float(np.median(sols.solve_time)) * 1e6, best_residual,
+    return (n, best["numpy"], best["run"], best["run, check off"], min(own), best_residual,
             float(np.max(np.abs(q[-1] - numpy_loop()))), gap_forms)
 
 
