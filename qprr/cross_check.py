@@ -52,6 +52,10 @@ MAX_RELATIVE_ACTIVE = 1e-3
 
 _EPS = float(np.finfo(float).eps)
 
+# The reductions as ufunc calls: ndarray.max/any/all are these behind a Python wrapper that
+# costs more than the reduction itself on the check's small arrays (K = 1 for one problem).
+_MAX, _ANY, _ALL = np.maximum.reduce, np.logical_or.reduce, np.logical_and.reduce
+
 #: How the problem of a row the check cannot decide begins.
 UNDECIDED = "the check cannot decide"
 
@@ -100,7 +104,7 @@ def active_mask(x: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None,
     """Joints within tol·max(1, ‖x_k‖∞) of a bound, for one answer (n,) or a stack (K×n)."""
     if lb is None or ub is None:
         return np.zeros(x.shape, dtype=bool)
-    scale = tol * np.maximum(1.0, np.abs(x).max(axis=-1, keepdims=True))
+    scale = tol * np.maximum(1.0, _MAX(np.abs(x), axis=-1, keepdims=True))
     return cast(np.ndarray, (x <= lb + scale) | (x >= ub - scale))
 
 
@@ -125,17 +129,17 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     """
     K, n = x.shape
     problems = [""] * K
-    xi_max = np.abs(xi).max(axis=1) if xi.shape[1] else np.zeros(K)
-    j_max = np.abs(J).max(axis=(1, 2)) if J.size else np.ones(K)
+    xi_max = _MAX(np.abs(xi), axis=1) if xi.shape[1] else np.zeros(K)
+    j_max = _MAX(np.abs(J), axis=(1, 2)) if J.size else np.ones(K)
     rates = xi_max / np.where(j_max > 0.0, j_max, 1.0)  # the rate scale ‖ξ‖∞/‖J‖max (K,)
     if lb is not None and ub is not None:  # a box narrower than that scale sets the scale
         edges = np.maximum(np.abs(lb), np.abs(ub))
-        rates = np.minimum(rates, np.where(np.isfinite(edges), edges, np.inf).max(axis=1))
+        rates = np.minimum(rates, _MAX(np.where(np.isfinite(edges), edges, np.inf), axis=1))
     if offset is not None and n:  # ξ − Jz is known to the round-off of Jz
-        rates = np.maximum(rates, np.abs(offset).max(axis=1))
+        rates = np.maximum(rates, _MAX(np.abs(offset), axis=1))
     # ... and never above the answer's own size (a floor for answers near 0, nothing more)
     full = x if offset is None else x + offset  # (θ̇ = u + z with a preferred rate)
-    floor_abs = ATOL * np.minimum(rates, np.abs(full).max(axis=1) if n else 0.0)
+    floor_abs = ATOL * np.minimum(rates, _MAX(np.abs(full), axis=1) if n else 0.0)
     if lb is None or ub is None:  # no box: the variant's closed form is the reference
         closed = _closed(variant, J, xi, problems)
         active = np.zeros((K, n), dtype=bool)
@@ -143,12 +147,12 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         closed, active = _certified(variant, J, xi, x, lb, ub, tol, problems, floor_abs,
                                     offset)
     diff = np.abs(x - closed)
-    deviation = diff.max(axis=1) if n else np.zeros(K)
-    scale = np.abs(closed if offset is None else closed + offset).max(axis=1) if n \
+    deviation = _MAX(diff, axis=1) if n else np.zeros(K)
+    scale = _MAX(np.abs(closed if offset is None else closed + offset), axis=1) if n \
         else np.zeros(K)
     atol = floor_abs.copy() if floor else np.zeros(K)  # a chosen tolerance is taken as is
     convex = variant.strictly_convex_batch(J)
-    if not convex.all():  # the minimizer is unique only in task space: compare Jθ̇ there
+    if not _ALL(convex, axis=None):  # the minimizer is unique only in task space: compare Jθ̇ there
         loose = np.flatnonzero(~convex)
         Jl = J[loose]
         deviation[loose] = np.abs(np.einsum("kij,kj->ki", Jl, x[loose] - closed[loose])).max(1)
@@ -160,7 +164,7 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         deviation[[p == SINGULAR for p in problems]] = np.inf
     tolerance = tol * scale + atol
     over = deviation > tolerance
-    if floor and over.any():
+    if floor and _ANY(over, axis=None):
         over_rows = np.flatnonzero(over)
         bounds = variant.condition_bound_batch(J[over_rows])
         for row, bound in zip(over_rows, bounds, strict=True):
@@ -183,7 +187,7 @@ def _undecidable_active_sets(variant: Variant, J: np.ndarray, active: np.ndarray
     """Mark the rows whose active set cannot be certified: a bound is active and the QP is so
     ill-conditioned (10·ε·cond(P) > :data:`MAX_RELATIVE_ACTIVE`) that the multipliers' signs,
     and with them which joints belong at their bounds, are round-off."""
-    rows = np.flatnonzero(active.any(axis=1))
+    rows = np.flatnonzero(_ANY(active, axis=1))
     if any(problems):
         rows = rows[[not problems[r] for r in rows]]
     if not rows.size:
@@ -207,11 +211,11 @@ def _closed(variant: Variant, J: np.ndarray, xi: np.ndarray, problems: list[str]
             out = variant.closed_form(J[0], xi[0])[None]
         else:
             out = variant.closed_form_batch(J, xi)
-        bad = ~np.isfinite(out).all(axis=1)
+        bad = ~_ALL(np.isfinite(out), axis=1)
     except np.linalg.LinAlgError:
         out = np.zeros((len(J), J.shape[2]))
         bad = np.ones(len(J), dtype=bool)
-    if bad.any():
+    if _ANY(bad, axis=None):
         for i in np.flatnonzero(bad):
             # (i, an np.intp, indexes a range or list as an int does)
             problems[i if idx is None else idx[i]] = SINGULAR  # type: ignore[call-overload]
@@ -229,7 +233,7 @@ def _certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     K, n = x.shape
     # A joint counts as at a bound within a tenth of the deviation's tolerance (the KKT rounds
     # correct a joint an iterative solver left just short of its bound).
-    s = np.abs(x if offset is None else x + offset).max(axis=1, keepdims=True)
+    s = _MAX(np.abs(x if offset is None else x + offset), axis=1, keepdims=True)
     s *= 0.1 * tol
     s += floor_abs[:, None]
     at_upper = x >= ub - s
@@ -256,13 +260,13 @@ def _certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         under = ref < pick(lb) - sl
         under &= free
         bad = over | under
-        if act.any():
+        if _ANY(act, axis=None):
             wrong_lo, wrong_hi = _wrong_multipliers(variant, pick(J), pick(xi), ref, lo, hi, tol,
                                                     None if offset is None else pick(offset))
             bad |= wrong_lo | wrong_hi
             hi, lo = hi & ~wrong_hi, lo & ~wrong_lo
-        failing = bad.any(axis=1)
-        if rows is None and not failing.any():  # the common case: certified in round one
+        failing = _ANY(bad, axis=1)
+        if rows is None and not _ANY(failing, axis=None):  # the common case: certified in round one
             break
         idx = np.arange(K) if rows is None else rows
         for i in np.flatnonzero(failing):
@@ -274,7 +278,7 @@ def _certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         for k in idx[~failing]:
             if problems[k] != SINGULAR:
                 problems[k] = ""
-        if not failing.any():
+        if not _ANY(failing, axis=None):
             break
         at_upper[idx] = hi | over
         at_lower[idx] = lo | under
@@ -289,12 +293,12 @@ def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, act: np.ndarray
     for all) with its active joints fixed at their bounds, one batched call per active set that
     several rows share; a singular one is marked in ``problems`` (by the row's index)."""
     idx = range(len(J)) if rows is None else rows
-    if not act.any():
+    if not _ANY(act, axis=None):
         return _closed(variant, J, xi, problems, idx)
     out = np.empty((len(J), J.shape[2]))
     bound = np.where(at_upper, ub, lb)  # the value of each joint at its active bound
     for pattern, local in _groups(act):
-        if not pattern.any():
+        if not _ANY(pattern, axis=None):
             out[local] = _closed(variant, J[local], xi[local], problems,
                                  [idx[i] for i in local])
             continue
@@ -312,7 +316,7 @@ def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, act: np.ndarray
                     ref[i] = variant.closed_form_restricted(J[row], xi[row], ~pattern, fixed[i])
                 except np.linalg.LinAlgError:
                     pass
-        bad = ~np.isfinite(ref).all(axis=1)
+        bad = ~_ALL(np.isfinite(ref), axis=1)
         for b in np.flatnonzero(bad):
             problems[idx[local[b]]] = SINGULAR
             ref[b] = 0.0
@@ -344,18 +348,18 @@ def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.
     active = at_lower | at_upper
     wrong_lo = np.zeros_like(active)
     wrong_hi = np.zeros_like(active)
-    some = np.flatnonzero(active.any(axis=1))
+    some = np.flatnonzero(_ANY(active, axis=1))
     g = variant.gradient_batch(J[some], xi[some], ref[some])
     # The scale of the gradient's terms, |∇f(0)| = |q| and |∇f(θ̇)| (both linear in ξ), so
     # that the sign test means the same for a twist of 1 m/s and one of 1e-5 m/s.
-    scale = np.maximum(np.abs(g).max(axis=1, keepdims=True), np.abs(
-        variant.gradient_batch(J[some], xi[some], np.zeros_like(ref[some]))).max(
-            axis=1, keepdims=True))
+    scale = np.maximum(_MAX(np.abs(g), axis=1, keepdims=True), _MAX(np.abs(
+        variant.gradient_batch(J[some], xi[some], np.zeros_like(ref[some]))),
+        axis=1, keepdims=True))
     if offset is not None:  # ... and |Pz|, the size of the terms ξ − Jz was formed from
-        scale = np.maximum(scale, np.abs(variant.gradient_batch(
-            J[some], np.zeros_like(xi[some]), offset[some])).max(axis=1, keepdims=True))
+        scale = np.maximum(scale, _MAX(np.abs(variant.gradient_batch(
+            J[some], np.zeros_like(xi[some]), offset[some])), axis=1, keepdims=True))
     task = variant.task_equality_batch(J[some])  # Jθ̇ = ξ in the QP (fat J): its rows carry
-    for i in np.flatnonzero(task) if task.any() else ():  # multipliers λ
+    for i in np.flatnonzero(task) if _ANY(task, axis=None) else ():  # multipliers λ
         k = some[i]
         free = ~active[k]
         Jk = J[k][:, free] if free.any() else J[k]
