@@ -45,7 +45,7 @@ class DeferredChecks:
         self.xi = np.empty((size, m))
         self.X = np.empty((size, n))
         self.T = np.empty(size)
-        self.S = np.ones(size)  # α of preserve_direction per row
+        self.S = np.ones(size)  # α of preserve_direction per row (written by each row; else 1)
         self.Z = np.zeros((size, n))  # the preferred rates z per row (0: none) ...
         self.preferred = False  # ... and whether any row has one
         self.B = None if not kernel.constraints else np.empty((size, 2, n))  # (lb, ub) rows
@@ -119,8 +119,6 @@ class DeferredChecks:
         self.fallback = []
         if self.preferred:  # the rows without a preferred rate have z = 0
             self.Z[...] = 0.0
-        if self.kernel.preserve_direction:
-            self.S[...] = 1.0  # (α = 1: no scaling)
         self.preferred = False
 
     def flush(self) -> tuple[Solutions, np.ndarray, int | None]:

@@ -30,12 +30,12 @@ defined: InputError).
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
 from qprr.backends import FALLBACKS, Backend, BackendResult, backend, checked_result
+from qprr.backends.base import BOUND_SLACK, within_box
 from qprr.constraints import Constraint
 from qprr.cross_check import UNDECIDED, Check, active_mask, cross_check, report
 from qprr.direction import check_preserve_direction, max_scale
@@ -50,9 +50,6 @@ from qprr.errors import (
 from qprr.secondary import shifted
 from qprr.solution import Solution, Solutions
 from qprr.variants import QP, Variant
-
-#: Slack of the explicit bound check after a solve, relative to max(1, |bound|).
-BOUND_SLACK = 1e-9
 
 
 def as_constraints(limits: Any, n: int) -> list[Constraint]:
@@ -129,25 +126,11 @@ class Kernel:
         when given; (None, None) without constraints."""
         if not self.constraints:
             return None, None
+        lb, ub = _bounds_of(self.constraints[0], q, dt, out,
+                            qdot_prev if self.uses_qdot_prev[0] else None)
         first, rest = self.constraints[0], self._rest
-        prev = qdot_prev if self.uses_qdot_prev[0] else None
-        if q is None or dt is None:
-            # raises the InputError that says what is missing
-            lb, ub = first.bounds(q, dt) if prev is None else first.bounds(q, dt, prev)
-            if out is not None:
-                out[0], out[1] = lb, ub
-                lb, ub = out[0], out[1]
-        elif prev is None:
-            lb, ub = first.rate_bounds(q, dt, out=out)
-        else:
-            lb, ub = first.rate_bounds(q, dt, out=out, qdot_prev=prev)
-        for i, c in enumerate(rest, 1):
-            prev = qdot_prev if self.uses_qdot_prev[i] else None
-            if q is None or dt is None:
-                lo, hi = c.bounds(q, dt) if prev is None else c.bounds(q, dt, prev)
-            else:
-                lo, hi = (c.rate_bounds(q, dt) if prev is None
-                          else c.rate_bounds(q, dt, qdot_prev=prev))
+        for c, uses in zip(rest, self.uses_qdot_prev[1:], strict=True):
+            lo, hi = _bounds_of(c, q, dt, None, qdot_prev if uses else None)
             np.maximum(lb, lo, out=lb)
             np.minimum(ub, hi, out=ub)
         if rest and (lb > ub).any():
@@ -212,7 +195,7 @@ class Kernel:
             result.x = checked_result(solver.name, result.x, self.n)
             if box:
                 assert lb is not None and ub is not None  # box: both set
-                _within(solver.name, result.x, lb, ub)
+                within_box(solver.name, result.x, lb, ub)
             if self.preserve_direction:
                 result.extras["scale"] = alpha
             return result
@@ -371,6 +354,23 @@ class Kernel:
         )
 
 
+def _bounds_of(c: Constraint, q: np.ndarray | None, dt: float | None, out: np.ndarray | None,
+               prev: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """One constraint's box at (q, dt), into ``out`` when given: ``rate_bounds`` for a checked
+    q and dt, else ``bounds`` (which raises the InputError that says what is missing).
+    ``prev`` (θ̇_prev) is passed only when set: a constraint that does not use it may not take
+    it."""
+    if q is None or dt is None:
+        lo, hi = c.bounds(q, dt) if prev is None else c.bounds(q, dt, prev)
+        if out is None:
+            return lo, hi
+        out[0], out[1] = lo, hi
+        return out[0], out[1]
+    if prev is None:
+        return c.rate_bounds(q, dt, out=out)
+    return c.rate_bounds(q, dt, out=out, qdot_prev=prev)
+
+
 def _equilibrated(qp: QP) -> QP:
     """The same QP scaled: ½xᵀ(P/α)x + (q/α)ᵀx, α = max|P|, and (A_i/β_i)x = b_i/β_i,
     β_i = max_j |A_ij| (neither changes the minimizer or the feasible set)."""
@@ -381,25 +381,6 @@ def _equilibrated(qp: QP) -> QP:
     beta = np.abs(qp.A).max(axis=1)
     beta[beta == 0.0] = 1.0
     return QP(P, q, qp.A / beta[:, None], qp.b / beta)
-
-
-def _within(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
-    """SolverError when x lies beyond its box by more than :data:`BOUND_SLACK`."""
-    # Within BOUND_SLACK of both bounds: within every joint's slack (it is at least that).
-    # (A loop over Python floats: cheaper than numpy's reductions at n ≈ 7, and this runs
-    # after every solve; x is finite.)
-    for v, low, high in zip(x.tolist(), lb.tolist(), ub.tolist(), strict=True):
-        if not low - BOUND_SLACK <= v <= high + BOUND_SLACK:
-            break
-    else:
-        return
-    over = np.maximum(lb - x, x - ub)
-    limit = BOUND_SLACK * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
-    limit[~np.isfinite(limit)] = math.inf
-    if (over > limit).any():
-        j = int(np.argmax(over - limit))
-        raise SolverError(name, f"returned an answer beyond its bounds (joint {j} by "
-                                f"{over[j]:.2e})")
 
 
 def _feasible(A: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> bool:

@@ -43,7 +43,7 @@ def surely_finite(a: np.ndarray) -> bool:
     is NaN or inf, or that one beyond about 1e154 made the sum overflow (numpy then warns):
     confirm with ``np.isfinite`` before refusing. It costs about a third of
     ``math.isfinite(a.sum())``, whose Python wrapper dominates at n ≈ 7."""
-    flat = a.reshape(-1)
+    flat = a if a.ndim == 1 else a.reshape(-1)
     return math.isfinite(flat.dot(flat))
 
 

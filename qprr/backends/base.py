@@ -19,7 +19,10 @@ import numpy as np
 
 from qprr.backends.settings import EXACT_BACKENDS
 from qprr.errors import SolverError
-from qprr.validation import F64
+from qprr.validation import F64, surely_finite
+
+#: Slack of the explicit bound check after a solve, relative to max(1, |bound|).
+BOUND_SLACK = 1e-9
 
 
 @dataclass
@@ -43,8 +46,8 @@ class BackendResult:
 def checked_result(name: str, x: Any, n: int) -> np.ndarray:
     """``x`` as a finite float64 vector of length n, or SolverError saying what came back."""
     if type(x) is np.ndarray and x.dtype is F64 and x.shape == (n,) \
-            and math.isfinite(x.dot(x)):  # the common case, in four cheap tests (x·x: NaN
-        return x  # and inf propagate; an x·x that overflows takes the exact test below)
+            and surely_finite(x):  # the common case, in four cheap tests (else the exact ones)
+        return x
     if x is None:
         raise SolverError(name, "returned no solution (None)")
     try:
@@ -56,6 +59,25 @@ def checked_result(name: str, x: Any, n: int) -> np.ndarray:
     if not np.isfinite(a).all():
         raise SolverError(name, "returned a solution with NaN or inf")
     return a
+
+
+def within_box(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
+    """SolverError when x lies beyond its box by more than :data:`BOUND_SLACK`."""
+    # Within BOUND_SLACK of both bounds: within every joint's slack (it is at least that).
+    # (A loop over Python floats: cheaper than numpy's reductions at n ≈ 7, and this runs
+    # after every solve; x is finite.)
+    for v, low, high in zip(x.tolist(), lb.tolist(), ub.tolist(), strict=True):
+        if not low - BOUND_SLACK <= v <= high + BOUND_SLACK:
+            break
+    else:
+        return
+    over = np.maximum(lb - x, x - ub)
+    limit = BOUND_SLACK * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
+    limit[~np.isfinite(limit)] = math.inf
+    if (over > limit).any():
+        j = int(np.argmax(over - limit))
+        raise SolverError(name, f"returned an answer beyond its bounds (joint {j} by "
+                                f"{over[j]:.2e})")
 
 
 class Backend:
@@ -120,4 +142,4 @@ class Backend:
         return f"{type(self).__name__}({self.name!r})"
 
 
-__all__ = ["Backend", "BackendResult", "checked_result"]
+__all__ = ["BOUND_SLACK", "Backend", "BackendResult", "checked_result", "within_box"]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from ctypes import c_int
 from typing import Any
@@ -12,6 +11,7 @@ import numpy as np
 from qprr.backends.base import BackendResult
 from qprr.backends.native import FastBackend
 from qprr.errors import SolverError
+from qprr.validation import surely_finite
 
 #: DAQP exit flags (daqp/include/constants.h).
 _DAQP_EXITFLAGS = {
@@ -64,10 +64,10 @@ class DaqpBackend(FastBackend):
     def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
                 lb: np.ndarray | None, ub: np.ndarray | None) -> None:
         """Copy a problem of the kept structure into the buffers the model reads and update
-        the model from them (DAQP refactors H only when it is passed: the same H twice in a
-        row, as a sample's node rate and its step share, keeps its factor); SolverError on
-        failure. (Written out in one method: this runs once per step, and method calls cost
-        as much here as DAQP's own update.)"""
+        the model from them; SolverError on failure. DAQP refactors H only when it is passed:
+        DAQP's own H written in place (:meth:`buffers`, the kernel's way) always is, a P from
+        elsewhere only when it differs from the last. (Written out in one method: this runs
+        once per step, and method calls cost as much here as DAQP's own update.)"""
         H: np.ndarray | None = self._H
         if P is self._H:  # written in place (buffers()): always refactored
             pass
@@ -118,7 +118,7 @@ class DaqpBackend(FastBackend):
             x, _, exitflag, info = model.solve()
         except Exception:
             exitflag = None
-        if exitflag != 1 or not math.isfinite(x.dot(x)):  # NaN and inf propagate to x·x
+        if exitflag != 1 or not surely_finite(x):
             self.reset()  # the kept state must not decide the answer: once more, fresh
             result = super().solve_trusted(P, q, A, b, lb, ub, initvals)
             result.extras["retried"] = True
