@@ -9,8 +9,12 @@ cost little more than one, since the rows without an active bound share one batc
 form. :class:`DeferredChecks` keeps the rows of up to :data:`~qprr.stepper.CHECK_CHUNK`
 evaluations — Jacobian, twist, box, answer — solves each at once through the kernel
 (:meth:`~qprr.kernel.Kernel.solve`, with the failure policy on a refusal) and checks them
-together (:meth:`~qprr.kernel.Kernel.check`) when the block is full or the run ends. Every
-answer is checked before it is returned to the caller of the integrator. What follows a
+together (:meth:`~qprr.kernel.Kernel.check`) when the block is full or the run ends, and with
+them the bound check of every answer (:func:`~qprr.backends.base.beyond_box`, one vectorized
+test for the block instead of one per solve; a row beyond its box fails as a row that fails its
+cross-check does, with the problem :data:`BEYOND`). Every answer is checked before it is
+returned to the caller of the integrator. (With the cross-check off there is no block check:
+each answer's bounds are then tested when it is solved.) What follows a
 failing check is the caller's: :meth:`~qprr.Stepper.run` hands the failing row to the kernel's
 failure policy (:meth:`~qprr.kernel.Kernel.fall_back`) and goes on from its answer;
 ``resolved_rate``, whose RK stages depend on each other, learns from
@@ -23,10 +27,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from qprr.backends.base import beyond_box, beyond_message
 from qprr.cross_check import Check
 from qprr.errors import SolverError
 from qprr.kernel import Kernel
 from qprr.solution import Solutions
+
+#: How the problem of a row whose answer lies beyond its box begins (the backend's failure:
+#: such a row gets the failure policy whatever the cross-check policy says).
+BEYOND = "the backend returned an answer beyond its bounds"
 
 
 class DeferredChecks:
@@ -55,6 +64,8 @@ class DeferredChecks:
         self._B_rows = None if self.B is None else list(self.B)
         self.fallback: list[str | None] = []
         self.count = 0
+        #: The bounds are tested with the block's cross-check (none with policy "off").
+        self.bounds_later = kernel.policy != "off" and self.B is not None
 
     def room(self, rows: int) -> bool:
         """Is there room for ``rows`` more rows before a :meth:`flush`?"""
@@ -81,7 +92,7 @@ class DeferredChecks:
         elif self.preferred:  # (a block's rows are zero until one has a preferred rate)
             self.Z[i] = 0.0
         try:
-            result = kernel.solve(J, xi, lb, ub, z=z)
+            result = kernel.solve(J, xi, lb, ub, z=z, check_bounds=not self.bounds_later)
             x, t, why = result.x, result.solve_time, None
             if kernel.preserve_direction:  # (S stays 1 otherwise)
                 self.S[i] = result.extras["scale"]
@@ -109,9 +120,17 @@ class DeferredChecks:
         c = self.count
         LB, UB = (None, None) if self.B is None else (self.B[:c, 0].copy(), self.B[:c, 1].copy())
         fallback = tuple(self.fallback) if any(self.fallback) else None
-        return self.kernel.check(self.J[:c], self.xi[:c], self.X[:c].copy(), LB, UB,
-                                 self.T[:c].copy(), fallback=fallback, scale=self.S[:c].copy(),
-                                 Z=self.Z[:c].copy() if self.preferred else None)
+        sols, chk = self.kernel.check(self.J[:c], self.xi[:c], self.X[:c].copy(), LB, UB,
+                                      self.T[:c].copy(), fallback=fallback,
+                                      scale=self.S[:c].copy(),
+                                      Z=self.Z[:c].copy() if self.preferred else None)
+        if chk is not None and self.bounds_later and c:
+            assert LB is not None and UB is not None  # (B is set: bounds_later)
+            X = sols.qdot
+            beyond = beyond_box(X, LB, UB)
+            for i in np.flatnonzero(np.logical_or.reduce(beyond, axis=1)).tolist():
+                chk.problems[i] = f"{BEYOND} ({beyond_message(X[i], LB[i], UB[i], beyond[i])})"
+        return sols, chk
 
     def clear(self) -> None:
         """Empty the block."""
@@ -139,4 +158,4 @@ class DeferredChecks:
         return sols.head(i), tags[:i], int(tags[i])
 
 
-__all__ = ["DeferredChecks"]
+__all__ = ["BEYOND", "DeferredChecks"]

@@ -105,9 +105,10 @@ class Kernel:
         # Pass the box to the backend unless every constraint's bounds are infinite (a box
         # given without constraints, lb/ub to solve(), is always passed).
         self.bounded = not constraints or any(c.bounded for c in constraints)
-        #: The constraints that read θ̇_prev (the others are not passed it).
+        #: The constraints that read θ̇_prev (the others are not passed it; _rest: the ones
+        #: after the first, each with its flag, for box()).
         self.uses_qdot_prev = [c.uses_qdot_prev for c in constraints]
-        self._rest = constraints[1:]  # (box: the constraints after the first)
+        self._rest = list(zip(constraints[1:], self.uses_qdot_prev[1:], strict=True))
         self._fallbacks: dict[str, Backend] = {}
         self._P, self._q = np.empty((n, n)), np.empty(n)  # the QP's buffers, kept
 
@@ -128,14 +129,13 @@ class Kernel:
             return None, None
         lb, ub = _bounds_of(self.constraints[0], q, dt, out,
                             qdot_prev if self.uses_qdot_prev[0] else None)
-        first, rest = self.constraints[0], self._rest
-        for c, uses in zip(rest, self.uses_qdot_prev[1:], strict=True):
+        for c, uses in self._rest:
             lo, hi = _bounds_of(c, q, dt, None, qdot_prev if uses else None)
             np.maximum(lb, lo, out=lb)
             np.minimum(ub, hi, out=ub)
-        if rest and (lb > ub).any():
+        if self._rest and (lb > ub).any():
             bad = np.flatnonzero(lb > ub)
-            names = [first.joint_name(i) for i in bad]
+            names = [self.constraints[0].joint_name(i) for i in bad]
             raise InfeasibleError(
                 "the joint constraints leave no feasible rate for "
                 + ", ".join(f"{names[j]} ([{lb[i]:.4g}, {ub[i]:.4g}] rad/s)"
@@ -147,13 +147,16 @@ class Kernel:
 
     def solve(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
               ub: np.ndarray | None, solver: Backend | None = None,
-              equilibrate: bool = False, z: np.ndarray | None = None) -> BackendResult:
+              equilibrate: bool = False, z: np.ndarray | None = None,
+              check_bounds: bool = True) -> BackendResult:
         """The variant's QP with the box through the backend (or ``solver``), unchecked; the
-        answer lies within the box. ``equilibrate`` scales the objective by 1/max|P| and each
-        equality row by 1/max|A_i| first (the same minimizer, for backends whose absolute
-        tolerances misjudge a badly scaled problem). With ``preserve_direction`` the QP is that
-        of α ξ (:meth:`scale`), α in ``extras["scale"]``. ``z``: the preferred rate, solved as
-        the QP in u = θ̇ − z (:func:`~qprr.secondary.shifted`); the result is θ̇. Raises SolverError,
+        answer lies within the box (``check_bounds=False``: the caller tests it, as
+        :class:`~qprr.deferred.DeferredChecks` does for a block). ``equilibrate`` scales the
+        objective by 1/max|P| and each equality row by 1/max|A_i| first (the same minimizer,
+        for backends whose absolute tolerances misjudge a badly scaled problem). With
+        ``preserve_direction`` the QP is that of α ξ (:meth:`scale`), α in ``extras["scale"]``.
+        ``z``: the preferred rate, solved as the QP in u = θ̇ − z
+        (:func:`~qprr.secondary.shifted`); the result is θ̇. Raises SolverError,
         InfeasibleError (InputError: ``z`` with ``preserve_direction``)."""
         if z is not None:
             if self.preserve_direction:
@@ -162,7 +165,7 @@ class Kernel:
                                               "defined: pass one of them.")
             xi_u, lb_u, ub_u = shifted(J, xi, lb, ub, z)
             try:
-                result = self.solve(J, xi_u, lb_u, ub_u, solver, equilibrate)
+                result = self.solve(J, xi_u, lb_u, ub_u, solver, equilibrate, None, check_bounds)
             except InfeasibleError:  # (feasibility does not depend on z: say it of θ̇)
                 assert lb is not None and ub is not None  # only a box makes it infeasible
                 raise self._infeasible(J, xi, lb, ub) from None
@@ -173,14 +176,12 @@ class Kernel:
         if self.preserve_direction:
             alpha = self.scale(J, xi, lb, ub)
             xi = alpha * xi
-        # the objective written into the backend's own arrays when it keeps a model (not copied
-        # there), else into the kernel's
-        kept = solver.buffers(self.n)
+        kept = solver.buffers(self.n)  # (the backend's own P, q when it keeps a model, or None)
         P, q = (self._P, self._q) if kept is None else kept
         qp = self.variant.qp_into(J, xi, P, q)
         if equilibrate:
             qp = _equilibrated(qp)
-        box = lb is not None and self.bounded
+        box = lb is not None and self.bounded  # (else the box is not passed to the backend)
         try:
             try:
                 result = solver.solve_trusted(qp.P, qp.q, qp.A, qp.b, lb if box else None,
@@ -192,8 +193,9 @@ class Kernel:
             if not isinstance(result, BackendResult):
                 raise SolverError(solver.name, f"returned {type(result).__name__}, not a "
                                                "BackendResult")
-            result.x = checked_result(solver.name, result.x, self.n)
-            if box:
+            if not solver.checks_results:  # (qprr's own backends check x themselves)
+                result.x = checked_result(solver.name, result.x, self.n)
+            if box and check_bounds:
                 assert lb is not None and ub is not None  # box: both set
                 within_box(solver.name, result.x, lb, ub)
             if self.preserve_direction:

@@ -27,9 +27,9 @@ import numpy as np
 
 from qprr.backends import Backend, resolve
 from qprr.cross_check import Check, report
-from qprr.deferred import DeferredChecks
+from qprr.deferred import BEYOND, DeferredChecks
 from qprr.direction import check_preserve_direction
-from qprr.errors import CrossCheckError, InputError, QprrError
+from qprr.errors import CrossCheckError, InputError, QprrError, SolverError
 from qprr.kernel import Kernel, as_constraints, euler
 from qprr.robot import Robot
 from qprr.secondary import check_secondary, preferred_rate
@@ -358,16 +358,22 @@ class Stepper:
         for i in chk.failed():
             k = c0 + int(i)
             lb, ub = (None, None) if rows.B is None else (rows.B[i, 0], rows.B[i, 1])
-            err = chk.error(int(i), part.solver, rows.J[i])
-            if not isinstance(err, CrossCheckError):
-                return k, part.head(int(i)), err
+            # a backend's answer beyond its box is its failure, as when solved at once (not
+            # a failed cross-check: no policy keeps it)
+            beyond = chk.problems[i].startswith(BEYOND)
+            err = SolverError(part.solver, chk.problems[i]) if beyond else \
+                chk.error(int(i), part.solver, rows.J[i])
+            if not beyond and not isinstance(err, CrossCheckError):
+                return k, part.head(int(i)), err  # (a singular closed form)
             try:
                 sol = self.kernel.fall_back(rows.J[i], xi[k], lb, ub, err,
                                             None if Z is None else Z[k])
-            except QprrError:
+            except QprrError as failed:
+                if beyond:
+                    return k, part.head(int(i)), failed
                 if self.cross_check == "raise":
                     return k, part.head(int(i)), err
-                report(err, "warn")
+                report(cast(CrossCheckError, err), "warn")  # (not beyond: a failed check)
                 continue
             mended = Solutions.concatenate([part.head(int(i)), Solutions.of(sol)])
             return k + 1, mended, sol.qdot

@@ -39,12 +39,20 @@ F64 = np.dtype(np.float64)
 
 def surely_finite(a: np.ndarray) -> bool:
     """A cheap test for per-step inputs: True proves every entry of the float64 array ``a``
-    finite (Σa_i² is finite only then: NaN and inf propagate, quietly). False means an entry
-    is NaN or inf, or that one beyond about 1e154 made the sum overflow (numpy then warns):
-    confirm with ``np.isfinite`` before refusing. It costs about a third of
-    ``math.isfinite(a.sum())``, whose Python wrapper dominates at n ≈ 7."""
+    finite (the sum of its entries is finite only then: NaN and inf propagate, quietly). False
+    means an entry is NaN or inf, or that entries near the float64 limit made the sum overflow:
+    confirm with ``np.isfinite`` before refusing. The sum is taken over Python floats for up to
+    :data:`_SMALL` entries (a 7-vector in about half the time of ``a.dot(a)``, whose BLAS
+    dispatch dominates at that size), else as ``a.dot(a)``."""
     flat = a if a.ndim == 1 else a.reshape(-1)
+    if flat.shape[0] <= _SMALL:
+        return math.isfinite(sum(flat.tolist()))
     return math.isfinite(flat.dot(flat))
+
+
+#: Up to this many entries :func:`surely_finite` sums Python floats (measured: about half the
+#: time of ``a.dot(a)`` for 7 entries, even at 16, slower at 42).
+_SMALL = 16
 
 
 def real_array(x: ArrayLike, name: str) -> np.ndarray:

@@ -584,3 +584,23 @@ def test_needs_a_constraint_lists_every_backend_qpsolvers_routes_to_lsqr() -> No
               if "solve_unconstrained(" in p.read_text(encoding="utf-8")}
     assert routed, "qpsolvers' solver modules were not found"
     assert routed <= NEEDS_A_CONSTRAINT, sorted(routed - NEEDS_A_CONSTRAINT)
+
+
+def test_only_backends_that_check_their_answers_skip_the_kernels_check():
+    """qprr's own backends check x themselves (``checks_results``); a subclass with its own
+    solve or solve_trusted does not inherit the claim, so the kernel checks its answers."""
+    from qprr.backends import QpsolversBackend
+    from qprr.fastpath import DaqpBackend
+
+    assert DaqpBackend.checks_results and QpsolversBackend.checks_results
+
+    class Nan(DaqpBackend):
+        def solve_trusted(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+            result = super().solve_trusted(P, q, A, b, lb, ub, initvals)
+            result.x = np.full_like(result.x, np.nan)
+            return result
+
+    assert not Nan.checks_results and not qprr.Backend.checks_results
+    J = np.vstack([np.eye(3), np.zeros((3, 3))])
+    with pytest.raises(qprr.SolverError, match="NaN or inf"):
+        qprr.solve(J, np.ones(6), qprr.Damped(rho=0.1), solver=Nan(), fallback=False)

@@ -138,6 +138,101 @@ def test_kernel_solve_raises_for_an_answer_beyond_the_box():
     assert (lb <= x).all() and (x <= ub).all()
 
 
+class Ceiling(Constraint):
+    """θ̇ ≤ cap on every joint, with no lower bound (a one-sided box of the caller's)."""
+
+    def __init__(self, n: int, cap: float) -> None:
+        self._n, self.cap = n, cap
+
+    @property
+    def n(self) -> int:
+        return self._n
+
+    def rate_bounds(self, q, dt, out=None):
+        lb, ub = np.full(self._n, -np.inf), np.full(self._n, self.cap)
+        if out is not None:
+            out[0], out[1] = lb, ub
+            return out[0], out[1]
+        return lb, ub
+
+
+def test_a_one_sided_box_is_checked_on_its_finite_side():
+    """An upper bound whose lower one is −inf is checked all the same (its slack is relative to
+    |ub| alone, not to max(|lb|, |ub|) = inf)."""
+    J, xi, _ = _boxed_problem()
+    lim, at = Ceiling(J.shape[1], 0.05), {"q": np.zeros(J.shape[1]), "dt": DT}
+    with pytest.raises(qprr.SolverError, match="beyond its bounds"):
+        qprr.solve(J, xi, qprr.Damped(rho=RHO), limits=lim, solver=Overshooting(),
+                   fallback=False, **at)
+    sol = qprr.solve(J, xi, qprr.Damped(rho=RHO), limits=lim, solver=Overshooting(), **at)
+    assert sol.solver == "daqp" and (sol.qdot <= 0.05 + 1e-12).all()
+
+
+class LooseOvershooting(Overshooting):
+    """Answers 1e-6 beyond the box, with a cross-check tolerance of 1e-3 (relative) that
+    they pass: only the bound check can find them."""
+
+    def __init__(self) -> None:
+        super().__init__(by=1e-6)
+
+    @property
+    def tolerance(self) -> float:
+        return 1e-3
+
+
+def _run_setup(**kw):
+    """A UR5e Stepper on LooseOvershooting, and 12 twists."""
+    r = robot("ur5e")
+    lim = qprr.JointLimits(np.full(r.n, -np.inf), np.full(r.n, np.inf), 0.3)
+    s = qprr.Stepper(r, qprr.Damped(rho=RHO), DT, limits=lim, solver=LooseOvershooting(),
+                     **kw)
+    xi = np.tile([0.1, 0.0, -0.1, 0.2, 0.3, 0.0], (12, 1))
+    return r, s, xi
+
+
+def test_stepper_run_checks_every_answers_bounds_with_its_block():
+    r, s, xi = _run_setup()
+    _, sols = s.run(r.home + 0.2, xi)
+    assert len(sols) == 12
+    assert all(f and f.startswith("overshoot: ") and "beyond its bounds" in f
+               for f in sols.fallback)
+    assert (sols.qdot <= sols.ub + 1e-12).all() and (sols.qdot >= sols.lb - 1e-12).all()
+    # The same answers as each step solved and checked at once.
+    r2, s2, _ = _run_setup()
+    q2 = r2.home + 0.2
+    for k in range(12):
+        q2, sol = s2.step(q2, xi[k])
+        np.testing.assert_allclose(sol.qdot, sols.qdot[k], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("policy", ["raise", "warn"])
+def test_an_answer_beyond_the_box_in_a_block_is_a_solver_error_under_any_policy(policy):
+    """Without the fallback, a block's answer beyond its box ends the run with the SolverError
+    of a backend's failure (no cross-check policy keeps it), the steps before it kept."""
+    r, s, xi = _run_setup(fallback=False, cross_check=policy)
+    with pytest.raises(qprr.SolverError, match="beyond its bounds") as info:
+        s.run(r.home + 0.2, xi)
+    assert info.value.step == 0 and len(info.value.partial[1]) == 0
+
+
+def test_resolved_rate_checks_every_answers_bounds():
+    r = robot("ur5e")
+    lim = qprr.JointLimits(np.full(r.n, -np.inf), np.full(r.n, np.inf), 0.3)
+    g0 = r.fk(r.home + 0.2)
+    g1 = g0.copy()
+    g1[:3, 3] += [0.05, 0.0, -0.05]
+    path = qprr.StraightLine(g0, g1, duration=0.05)
+    for step in ("euler", "rk4"):
+        traj = qprr.resolved_rate(r, path, r.home + 0.2, qprr.Damped(rho=RHO), dt=0.01,
+                                  limits=lim, solver=LooseOvershooting(), integrator=step)
+        assert (np.abs(traj.qdot) <= 0.3 + 1e-12).all()
+        with pytest.raises(qprr.SolverError, match="beyond its bounds") as info:
+            qprr.resolved_rate(r, path, r.home + 0.2, qprr.Damped(rho=RHO), dt=0.01,
+                               limits=lim, solver=LooseOvershooting(), fallback=False,
+                               integrator=step)
+        assert info.value.step == 0
+
+
 # --- the box: the intersection of every constraint ------------------------------------------
 
 

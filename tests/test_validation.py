@@ -258,8 +258,8 @@ def test_frozen():
 
 def test_surely_finite_proves_finiteness_and_defers_overflow() -> None:
     """True only for finite arrays, vectors and matrices; NaN and inf give False without a
-    warning; an entry whose square overflows gives False too, and np.isfinite then accepts it
-    (the callers confirm before refusing)."""
+    warning; entries whose sum (or sum of squares) overflows give False too, and np.isfinite
+    then accepts them (the callers confirm before refusing)."""
     from qprr.validation import surely_finite
 
     assert surely_finite(np.arange(7.0)) and surely_finite(np.ones((6, 7)))
@@ -270,5 +270,10 @@ def test_surely_finite_proves_finiteness_and_defers_overflow() -> None:
             a = np.ones((6, 7))
             a[2, 3] = bad
             assert not surely_finite(a) and not surely_finite(a[2]) and surely_finite(a[1])
+    # Overflow of the test's sum (Python floats up to 16 entries, a·a beyond) is a False that
+    # np.isfinite then overrules; a finite sum is a proof.
+    assert surely_finite(np.full(7, 1e200))
+    assert not surely_finite(np.full(7, 1e308)) and np.isfinite(np.full(7, 1e308)).all()
     with np.errstate(over="ignore"):
-        assert not surely_finite(np.full(7, 1e200)) and np.isfinite(np.full(7, 1e200)).all()
+        assert not surely_finite(np.full((6, 7), 1e200)) \
+            and np.isfinite(np.full((6, 7), 1e200)).all()

@@ -11,9 +11,8 @@ NaN or inf) into a SolverError, in one place for every backend.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar, cast
 
 import numpy as np
 
@@ -61,23 +60,36 @@ def checked_result(name: str, x: Any, n: int) -> np.ndarray:
     return a
 
 
+def beyond_box(x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """The entries of x (n, or K×n with boxes of the same shape) beyond their bounds by more
+    than the slack :data:`BOUND_SLACK`·max(1, |bound|), each side on its own (an infinite
+    bound is never passed): a bool array of x's shape."""
+    low = lb - BOUND_SLACK * np.maximum(1.0, np.abs(lb))
+    high = ub + BOUND_SLACK * np.maximum(1.0, np.abs(ub))
+    return cast(np.ndarray, (x < low) | (x > high))
+
+
+def beyond_message(x: np.ndarray, lb: np.ndarray, ub: np.ndarray, beyond: np.ndarray) -> str:
+    """Where an answer x (n,) whose entries ``beyond`` are set lies beyond its box: "joint j by
+    d" (the first such joint)."""
+    j = int(np.flatnonzero(beyond)[0])
+    return f"joint {j} by {max(lb[j] - x[j], x[j] - ub[j]):.2e}"
+
+
 def within_box(name: str, x: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> None:
-    """SolverError when x lies beyond its box by more than :data:`BOUND_SLACK`."""
+    """SolverError when x lies beyond its box by more than its slack (:func:`beyond_box`)."""
     # Within BOUND_SLACK of both bounds: within every joint's slack (it is at least that).
-    # (A loop over Python floats: cheaper than numpy's reductions at n ≈ 7, and this runs
-    # after every solve; x is finite.)
+    # (A loop over Python floats: cheaper than numpy's comparisons at n ≈ 7, and this runs
+    # after every solve that is not checked in a block; x is finite.)
     for v, low, high in zip(x.tolist(), lb.tolist(), ub.tolist(), strict=True):
         if not low - BOUND_SLACK <= v <= high + BOUND_SLACK:
             break
     else:
         return
-    over = np.maximum(lb - x, x - ub)
-    limit = BOUND_SLACK * np.maximum(1.0, np.maximum(np.abs(lb), np.abs(ub)))
-    limit[~np.isfinite(limit)] = math.inf
-    if (over > limit).any():
-        j = int(np.argmax(over - limit))
-        raise SolverError(name, f"returned an answer beyond its bounds (joint {j} by "
-                                f"{over[j]:.2e})")
+    beyond = beyond_box(x, lb, ub)
+    if beyond.any():
+        raise SolverError(name, "returned an answer beyond its bounds "
+                                f"({beyond_message(x, lb, ub, beyond)})")
 
 
 class Backend:
@@ -88,10 +100,21 @@ class Backend:
         settings: Keyword settings passed to the solver.
         exact: True when the backend solves these small dense QPs to machine precision.
         tolerance: Default relative cross-check tolerance on max |θ̇_QP − θ̇_closed|.
+        checks_results: True when every result's x has passed :func:`checked_result` (or an
+            equal test) inside the backend, so that the kernel need not repeat it: qprr's own
+            backends declare it; a subclass that overrides ``solve`` or ``solve_trusted``
+            without declaring it again gets False, and its answers are checked by the kernel.
     """
 
     name: str = "backend"
     settings: dict[str, Any]
+    checks_results: ClassVar[bool] = False
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "checks_results" not in cls.__dict__ and (
+                "solve" in cls.__dict__ or "solve_trusted" in cls.__dict__):
+            cls.checks_results = False  # (its own solve: the kernel checks what it returns)
 
     @property
     def exact(self) -> bool:
@@ -142,4 +165,5 @@ class Backend:
         return f"{type(self).__name__}({self.name!r})"
 
 
-__all__ = ["BOUND_SLACK", "Backend", "BackendResult", "checked_result", "within_box"]
+__all__ = ["BOUND_SLACK", "Backend", "BackendResult", "beyond_box", "beyond_message",
+           "checked_result", "within_box"]

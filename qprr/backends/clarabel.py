@@ -24,6 +24,7 @@ class ClarabelBackend(FastBackend):
 
     name = "clarabel"
     module = "clarabel"
+    checks_results = True  # (its solve is FastBackend.solve's, checked_result and all)
 
     def __init__(self, name: str | None = None, settings: dict[str, Any] | None = None) -> None:
         super().__init__(name, settings)

@@ -35,6 +35,9 @@ class DaqpBackend(FastBackend):
 
     name = "daqp"
     module = "daqp"
+    #: (The kept model's x is DAQP's own float64 n-vector, tested finite in solve_trusted; any
+    #: other call goes through FastBackend.solve_trusted and checked_result.)
+    checks_results = True
 
     def _setup(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
@@ -46,6 +49,7 @@ class DaqpBackend(FastBackend):
         self._A = np.array(A, order="C") if A is not None else np.zeros((0, n))
         self._bounds = np.empty((2, ms + meq))  # rows (lower, upper)
         self._bl, self._bu = self._bounds[0], self._bounds[1]
+        self._box_lb, self._box_ub = self._bl[:ms], self._bu[:ms]  # (the box's part, kept)
         if ms:  # DAQP takes ±1e20 and ±inf alike (its own infinity is 1e30)
             self._bu[:ms], self._bl[:ms] = ub, lb
         if b is not None:
@@ -79,8 +83,8 @@ class DaqpBackend(FastBackend):
             self._f[...] = q
         ms = self._ms
         if ms:  # DAQP takes ±1e20 and ±inf alike (its own infinity is 1e30)
-            self._bu[:ms] = ub
-            self._bl[:ms] = lb
+            self._box_ub[...] = ub
+            self._box_lb[...] = lb
         if A is not None:
             self._A[...] = A
             self._bu[ms:] = b

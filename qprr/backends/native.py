@@ -101,6 +101,7 @@ class FastBackend(Backend):
             update (:func:`~qprr.backends.osqp_tolerances`), as on the qpsolvers path.
     """
 
+    checks_results = True  # (_attempt ends in checked_result)
     #: Import name of the native package.
     module: ClassVar[str] = ""
     _registry: ClassVar[dict[str, type[FastBackend]]] = {}

@@ -42,6 +42,8 @@ class QpsolversBackend(Backend):
             used as is.
     """
 
+    checks_results = True  # (solve ends in checked_result)
+
     def __init__(self, name: str, settings: dict[str, Any] | None = None) -> None:
         available = qpsolvers_module().available_solvers
         if name not in available:

@@ -14,7 +14,7 @@ from typing import ClassVar, cast
 import numpy as np
 
 from qprr.errors import InputError
-from qprr.validation import MAX_MAGNITUDE, check_scalar, check_spd
+from qprr.validation import MAX_MAGNITUDE, check_scalar, check_spd, frozen
 from qprr.variants.base import QP, Variant, overrides, restricted_by_substitution
 from qprr.variants.linalg import (
     add_to_diagonal,
@@ -72,6 +72,8 @@ class DampedWeighted(Variant):
                 object.__setattr__(self, attr, check_spd(value, None, attr))
         if self.W is not None:
             object.__setattr__(self, "_W_chol", np.linalg.cholesky(self.W))
+        # ρ²I of the constant ρ per n, made on first use (qp_into adds it in one call)
+        object.__setattr__(self, "_rho2_eye", {})
 
     def damping(self, J: np.ndarray) -> float:
         """ρ at the Jacobian J: the constant ρ here (a subclass may make it depend on J)."""
@@ -117,14 +119,27 @@ class DampedWeighted(Variant):
         """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,)."""
         JtWx = J.T if self.Wx is None else J.T.dot(self.task_weight(J.shape[0]))
         np.dot(JtWx, J, out=P)
-        rho2 = self.damping(J) ** 2
-        if self.W is None:
-            add_to_diagonal(P, rho2)
+        rho = self.damping(J)
+        if self.W is not None:
+            P += rho * rho * self.joint_weight(J.shape[1])
+        elif rho == self.rho and (eye := self._damping_identity(P.shape[0])) is not None:
+            np.add(P, eye, out=P)  # the constant ρ's ρ²I, kept: cheaper than a strided add
         else:
-            P += rho2 * self.joint_weight(J.shape[1])
+            add_to_diagonal(P, rho * rho)
         np.dot(JtWx, xi, out=q)
         np.negative(q, out=q)
         return QP(P, q)
+
+    def _damping_identity(self, n: int) -> np.ndarray | None:
+        """ρ²I (n×n) of the constant ρ, made once per n (read-only); None when a subclass's
+        ``__post_init__`` did not make the cache."""
+        cache: dict[int, np.ndarray] | None = getattr(self, "_rho2_eye", None)
+        if cache is None:
+            return None
+        eye = cache.get(n)
+        if eye is None:
+            eye = cache[n] = frozen(self.rho * self.rho * np.eye(n))
+        return eye
 
     def closed_form(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
         """W⁻¹Jᵀ(JW⁻¹Jᵀ + ρ²W_x⁻¹)⁻¹ξ (damped least squares, Lynch & Park §6.3; Wampler 1986)."""
