@@ -105,8 +105,7 @@ class Kernel:
         # Pass the box to the backend unless every constraint's bounds are infinite (a box
         # given without constraints, lb/ub to solve(), is always passed).
         self.bounded = not constraints or any(c.bounded for c in constraints)
-        #: The constraints that read θ̇_prev (the others are not passed it; _rest: the ones
-        #: after the first, each with its flag, for box()).
+        #: The constraints that read θ̇_prev (the others are not passed it).
         self.uses_qdot_prev = [c.uses_qdot_prev for c in constraints]
         self._rest = list(zip(constraints[1:], self.uses_qdot_prev[1:], strict=True))
         self._fallbacks: dict[str, Backend] = {}
@@ -127,15 +126,16 @@ class Kernel:
         when given; (None, None) without constraints."""
         if not self.constraints:
             return None, None
-        lb, ub = _bounds_of(self.constraints[0], q, dt, out,
-                            qdot_prev if self.uses_qdot_prev[0] else None)
+        first, prev = self.constraints[0], qdot_prev if self.uses_qdot_prev[0] else None
+        lb, ub = first.rate_bounds(q, dt, out=out) if prev is None and q is not None \
+            and dt is not None else _bounds_of(first, q, dt, out, prev)  # (the first: 1 call)
         for c, uses in self._rest:
             lo, hi = _bounds_of(c, q, dt, None, qdot_prev if uses else None)
             np.maximum(lb, lo, out=lb)
             np.minimum(ub, hi, out=ub)
         if self._rest and (lb > ub).any():
             bad = np.flatnonzero(lb > ub)
-            names = [self.constraints[0].joint_name(i) for i in bad]
+            names = [first.joint_name(i) for i in bad]
             raise InfeasibleError(
                 "the joint constraints leave no feasible rate for "
                 + ", ".join(f"{names[j]} ([{lb[i]:.4g}, {ub[i]:.4g}] rad/s)"

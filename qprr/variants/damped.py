@@ -63,6 +63,8 @@ class DampedWeighted(Variant):
     Wx: np.ndarray | None = field(default=None, compare=False)
 
     name: ClassVar[str] = "damped_weighted"
+    # ρ²I per n of a constant ρ, set per instance by __post_init__ (None: ρ depends on J)
+    _rho2_eye: ClassVar[dict[int, np.ndarray] | None] = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "rho", check_rho(self.rho))
@@ -72,8 +74,10 @@ class DampedWeighted(Variant):
                 object.__setattr__(self, attr, check_spd(value, None, attr))
         if self.W is not None:
             object.__setattr__(self, "_W_chol", np.linalg.cholesky(self.W))
-        # ρ²I of the constant ρ per n, made on first use (qp_into adds it in one call)
-        object.__setattr__(self, "_rho2_eye", {})
+        # ρ²I per n of a constant ρ (damping() not overridden), made on first use: qp_into adds
+        # it in one call
+        if not overrides(self, "damping", DampedWeighted):
+            object.__setattr__(self, "_rho2_eye", {})
 
     def damping(self, J: np.ndarray) -> float:
         """ρ at the Jacobian J: the constant ρ here (a subclass may make it depend on J)."""
@@ -119,26 +123,24 @@ class DampedWeighted(Variant):
         """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,)."""
         JtWx = J.T if self.Wx is None else J.T.dot(self.task_weight(J.shape[0]))
         np.dot(JtWx, J, out=P)
-        rho = self.damping(J)
+        eyes = self._rho2_eye
+        rho = self.damping(J) if eyes is None else self.rho
         if self.W is not None:
             P += rho * rho * self.joint_weight(J.shape[1])
-        elif rho == self.rho and (eye := self._damping_identity(P.shape[0])) is not None:
-            np.add(P, eye, out=P)  # the constant ρ's ρ²I, kept: cheaper than a strided add
+        elif eyes is not None:
+            eye = eyes.get(P.shape[0])
+            # the constant ρ's ρ²I, kept: one add, cheaper than a strided one
+            np.add(P, self._damping_identity(P.shape[0]) if eye is None else eye, out=P)
         else:
             add_to_diagonal(P, rho * rho)
         np.dot(JtWx, xi, out=q)
         np.negative(q, out=q)
         return QP(P, q)
 
-    def _damping_identity(self, n: int) -> np.ndarray | None:
-        """ρ²I (n×n) of the constant ρ, made once per n (read-only); None when a subclass's
-        ``__post_init__`` did not make the cache."""
-        cache: dict[int, np.ndarray] | None = getattr(self, "_rho2_eye", None)
-        if cache is None:
-            return None
-        eye = cache.get(n)
-        if eye is None:
-            eye = cache[n] = frozen(self.rho * self.rho * np.eye(n))
+    def _damping_identity(self, n: int) -> np.ndarray:
+        """ρ²I (n×n) of the constant ρ, made once per n (read-only)."""
+        assert self._rho2_eye is not None  # (called only for a constant ρ)
+        eye = self._rho2_eye[n] = frozen(self.rho * self.rho * np.eye(n))
         return eye
 
     def closed_form(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
