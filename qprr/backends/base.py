@@ -24,7 +24,7 @@ from qprr.validation import F64, surely_finite
 BOUND_SLACK = 1e-9
 
 
-@dataclass
+@dataclass(slots=True)
 class BackendResult:
     """What a backend returns: the primal solution and what the solver said about it.
 
