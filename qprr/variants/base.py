@@ -184,6 +184,13 @@ class Variant:
         """:meth:`gradient` over a stack: J (K×m×n), ξ (K×m), θ̇ (K×n) → (K×n)."""
         return np.array([self.gradient(J[k], xi[k], qdot[k]) for k in range(len(qdot))])
 
+    def gradient_pair_batch(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray
+                            ) -> tuple[np.ndarray, np.ndarray]:
+        """(∇f(θ̇), ∇f(0)) = (Pθ̇ + q, q) over a stack J (K×m×n, body or spatial), ξ (K×m, the
+        same frame), θ̇ (K×n): the gradient at θ̇ and its value at 0 (the scale of the
+        cross-check's KKT sign test), here two :meth:`gradient_batch` calls."""
+        return self.gradient_batch(J, xi, qdot), self.gradient_batch(J, xi, np.zeros_like(qdot))
+
     def objective(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> float:
         """Value of the QP's objective ½θ̇ᵀPθ̇ + qᵀθ̇ at θ̇ (the shipped variants add the
         constant terms of their least-squares objective)."""

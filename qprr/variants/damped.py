@@ -155,7 +155,7 @@ class DampedWeighted(Variant):
             return np.zeros(0)
         if rho == 0.0:
             return self._undamped(J, xi, W, W_chol)
-        if rho * rho < 1e-6 * float(np.einsum("ij,ij->", J, J)):
+        if rho * rho < 1e-6 * float(np.vdot(J, J)):  # (‖J‖_F²)
             return self._stacked(J, xi, rho, W, W_chol)
         if W is None:
             WinvJt = J.T
@@ -274,6 +274,24 @@ class DampedWeighted(Variant):
         rho2 = self.damping_batch(J) ** 2
         return cast(np.ndarray, np.einsum("kij,ki->kj", J, r) + rho2[:, None] * qdot)
 
+    def gradient_pair_batch(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray
+                            ) -> tuple[np.ndarray, np.ndarray]:
+        """(∇f(θ̇), ∇f(0)) = (Jᵀ(Jθ̇ − ξ) + ρ_k²θ̇, −Jᵀξ) over a stack (the QP's Pθ̇ + q and q;
+        W = I, W_x = I, else two :meth:`gradient_batch` calls): both Jᵀ products in one
+        matmul, Jᵀ[Jθ̇ − ξ, −ξ]."""
+        if (self.W is not None or self.Wx is not None
+                or overrides(self, "gradient_batch", DampedWeighted)):
+            return super().gradient_pair_batch(J, xi, qdot)
+        K, m = xi.shape
+        rhs = np.empty((K, m, 2))
+        np.matmul(J, qdot[..., None], out=rhs[..., :1])
+        rhs[..., 0] -= xi
+        np.negative(xi, out=rhs[..., 1])
+        G = np.matmul(J.transpose(0, 2, 1), rhs)  # (K×n×2)
+        rho2 = (self.rho**2 if not overrides(self, "damping", DampedWeighted)
+                else self.damping_batch(J)[:, None] ** 2)  # (a constant ρ, or ρ_k)
+        return G[..., 0] + rho2 * qdot, G[..., 1]
+
     def objective(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> float:
         r = xi - J @ qdot
         Wx = self.task_weight(J.shape[0])
@@ -320,10 +338,13 @@ class DampedWeighted(Variant):
                 return super().condition_bound_batch(J)
         elif rho2 == 0.0:
             return super().condition_bound_batch(J)
+        frob2 = np.add.reduce(np.square(J).reshape(len(J), J.shape[1] * J.shape[2]),
+                              axis=1)  # ‖J_k‖_F²
+        if self.W is None and self.Wx is None:  # (the λ's are 1)
+            return cast(np.ndarray, (frob2 + rho2) / rho2)
         lw = (1.0, 1.0) if self.W is None else extreme_eigenvalues(self.W)
         lx = 1.0 if self.Wx is None else extreme_eigenvalues(self.Wx)[1]
-        return cast(np.ndarray,
-                    (np.einsum("kij,kij->k", J, J) * lx + rho2 * lw[1]) / (rho2 * lw[0]))
+        return cast(np.ndarray, (frob2 * lx + rho2 * lw[1]) / (rho2 * lw[0]))
 
     def rate_bound(self, xi_norm: float) -> float:
         """‖ξ‖/(2ρ): bound on ‖W^{½}θ̇‖ for W_x = I, from σ/(σ² + ρ²) ≤ 1/(2ρ)."""
