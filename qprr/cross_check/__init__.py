@@ -26,14 +26,22 @@ from __future__ import annotations
 
 import sys
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass
 from types import FrameType
-from typing import Any, cast
+from typing import cast
 
 import numpy as np
 
-from qprr.cross_check.active_set import _ALL, _ANY, _MAX, SINGULAR, certified, closed_forms
+from qprr.cross_check.active_set import (
+    _ANY,
+    _MAX,
+    SINGULAR,
+    allof,
+    anyof,
+    certified,
+    closed_forms,
+    row_max,
+)
 from qprr.errors import CrossCheckError, CrossCheckWarning, QprrError, SingularJacobianError
 from qprr.variants import Variant
 
@@ -102,16 +110,6 @@ def active_mask(x: np.ndarray, lb: np.ndarray | None, ub: np.ndarray | None,
     return cast(np.ndarray, (x <= lb + scale) | (x >= ub - scale))
 
 
-def _row_max(a: np.ndarray) -> np.ndarray:
-    """max_j |a_kj| of each row of a (K×n), 0 for a row without entries."""
-    return _MAX(np.abs(a), axis=1) if a.shape[1] else np.zeros(len(a))
-
-
-def _test(reduce: Callable[..., Any], a: np.ndarray) -> bool:
-    """Any (``_ANY``) or all (``_ALL``) of a K-vector: at K = 1 its one element, no reduction."""
-    return bool(a[0]) if len(a) == 1 else bool(reduce(a, axis=None))
-
-
 def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
                 lb: np.ndarray | None, ub: np.ndarray | None, tol: float,
                 floor: bool = True, offset: np.ndarray | None = None) -> Check:
@@ -134,15 +132,15 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     K, n = x.shape
     problems = [""] * K
     full = x if offset is None else x + offset  # (θ̇ = u + z with a preferred rate)
-    xi_max, size = _row_max(xi), _row_max(full)  # ‖ξ‖∞, ‖θ̇‖∞ (K,)
-    j_max = _MAX(np.abs(J), axis=(1, 2)) if J.size else np.ones(K)
+    xi_max, size = row_max(xi), row_max(full)  # ‖ξ‖∞, ‖θ̇‖∞ (K,)
+    j_max = row_max(J.reshape(K, J.shape[1] * J.shape[2])) if J.size else np.ones(K)
     rates = xi_max / np.where(j_max > 0.0, j_max, 1.0)  # the rate scale ‖ξ‖∞/‖J‖max (K,)
     if lb is not None and ub is not None:  # a box narrower than that scale sets the scale
         # (its largest finite edge: an infinite edge sets none, nor does a NaN, which fmin
         # passes over)
         rates = np.fmin(rates, _MAX(np.maximum(np.abs(lb), np.abs(ub)), axis=1))
     if offset is not None:  # ξ − Jz is known to the round-off of Jz
-        rates = np.maximum(rates, _row_max(offset))
+        rates = np.maximum(rates, row_max(offset))
     # ... and never above the answer's own size (a floor for answers near 0, nothing more)
     floor_abs = ATOL * np.minimum(rates, size)
     if lb is None or ub is None:  # no box: the variant's closed form is the reference
@@ -151,16 +149,16 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     else:
         closed, active = certified(variant, J, xi, x, lb, ub, tol, problems, floor_abs,
                                     size, offset)
-    deviation = _row_max(x - closed)
-    scale = _row_max(closed if offset is None else closed + offset)
+    deviation = row_max(x - closed)
+    scale = row_max(closed if offset is None else closed + offset)
     atol = floor_abs if floor else np.zeros(K)  # a chosen tolerance is taken as is
     convex = variant.strictly_convex_batch(J)
-    if not _test(_ALL, convex):  # the minimizer is unique only in task space: compare Jθ̇ there
+    if not allof(convex):  # the minimizer is unique only in task space: compare Jθ̇ there
         loose = (~convex).nonzero()[0]
         Jl = J[loose]
-        deviation[loose] = _row_max(np.matmul(Jl, (x[loose] - closed[loose])[..., None])[..., 0])
+        deviation[loose] = row_max(np.matmul(Jl, (x[loose] - closed[loose])[..., None])[..., 0])
         ref = closed[loose] if offset is None else closed[loose] + offset[loose]
-        scale[loose] = _row_max(np.matmul(Jl, ref[..., None])[..., 0])
+        scale[loose] = row_max(np.matmul(Jl, ref[..., None])[..., 0])
         size = xi_max[loose] if offset is None else np.maximum(xi_max[loose], scale[loose])
         atol = atol.copy()
         atol[loose] = ATOL * size if floor else 0.0
@@ -168,7 +166,7 @@ def cross_check(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         deviation[[p == SINGULAR for p in problems]] = np.inf
     tolerance = tol * scale + atol
     over = deviation > tolerance
-    if floor and _test(_ANY, over):
+    if floor and anyof(over):
         over_rows = over.nonzero()[0]
         bounds = variant.condition_bound_batch(J if len(over_rows) == K else J[over_rows])
         for row, bound in zip(over_rows, bounds, strict=True):
@@ -191,6 +189,8 @@ def _undecidable_active_sets(variant: Variant, J: np.ndarray, active: np.ndarray
     """Mark the rows whose active set cannot be certified: a bound is active and the QP is so
     ill-conditioned (10·ε·cond(P) > :data:`MAX_RELATIVE_ACTIVE`) that the multipliers' signs,
     and with them which joints belong at their bounds, are round-off."""
+    if not anyof(active):
+        return
     rows = _ANY(active, axis=1).nonzero()[0]
     if any(problems):
         rows = rows[[not problems[r] for r in rows]]

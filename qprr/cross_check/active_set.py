@@ -7,6 +7,7 @@ set that several rows share; at K = 1 the one row itself, without copies).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import cast
 
 import numpy as np
 
@@ -15,6 +16,25 @@ from qprr.variants import Variant
 # The reductions as ufunc calls: ndarray.max/any/all are these behind a Python wrapper that
 # costs more than the reduction itself on the check's small arrays (K = 1 for one problem).
 _MAX, _ANY, _ALL = np.maximum.reduce, np.logical_or.reduce, np.logical_and.reduce
+
+
+def row_max(a: np.ndarray) -> np.ndarray:
+    """max_j |a_kj| of each row of a (K×n) → (K,), 0 for rows without entries (at K = 1 through
+    argmax, a C method that costs half the ufunc reduction there; NaN wins in both)."""
+    if not a.shape[1]:
+        return np.zeros(len(a))
+    A = np.abs(a)
+    return cast(np.ndarray, A.ravel()[A.argmax(), None] if len(A) == 1 else _MAX(A, axis=1))
+
+
+def anyof(a: np.ndarray) -> bool:
+    """Any of a boolean array (count_nonzero: cheaper than a reduction on small arrays)."""
+    return bool(np.count_nonzero(a) > 0)
+
+
+def allof(a: np.ndarray) -> bool:
+    """All of a boolean array."""
+    return bool(np.count_nonzero(a) == a.size)
 
 #: The problem of a row whose closed form is singular (it becomes a SingularJacobianError).
 SINGULAR = "the closed form is singular (the Jacobian lost rank)"
@@ -39,7 +59,7 @@ def zero_singular(out: np.ndarray, problems: list[str],
     """``out`` with its rows that are not finite set to 0 and marked singular in ``problems``
     (at the row's index in ``idx``, its own position when None)."""
     finite = np.isfinite(out)
-    if _ALL(finite, axis=None):
+    if allof(finite):
         return out
     for i in (~_ALL(finite, axis=1)).nonzero()[0].tolist():
         problems[i if idx is None else int(idx[i])] = SINGULAR
@@ -69,7 +89,7 @@ def certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         lo, hi = pick(at_lower), pick(at_upper)
         act = lo | hi
         J_r, xi_r, lb_r, ub_r = pick(J), pick(xi), pick(lb), pick(ub)
-        some = bool(_ANY(act, axis=None))
+        some = anyof(act)
         ref = _references(variant, J_r, xi_r, act, hi, lb_r, ub_r, problems, rows, some)
         sl = pick(slack)
         bad = np.greater((ref > ub_r + sl) | (ref < lb_r - sl), act)  # a free joint beyond
@@ -79,7 +99,7 @@ def certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
                                        None if offset is None else pick(offset))
             bad |= wrong[0]
             bad |= wrong[1]
-        if rows is None and not _ANY(bad, axis=None):  # the common case: certified in round one
+        if rows is None and not anyof(bad):  # the common case: certified in round one
             return ref, act
         if rows is None:
             closed = ref
@@ -96,7 +116,7 @@ def certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         for k in idx[~failing]:
             if problems[k] != SINGULAR:
                 problems[k] = ""
-        if not _ANY(failing, axis=None):
+        if not anyof(failing):
             break
         if wrong is not None:
             lo, hi = np.greater(lo, wrong[0]), np.greater(hi, wrong[1])
@@ -122,7 +142,7 @@ def _references(variant: Variant, J: np.ndarray, xi: np.ndarray, act: np.ndarray
         whole = len(local) == len(J)  # (one active set for all rows, as at K = 1: no copies)
         J_l, xi_l, bound_l = (J, xi, bound) if whole else (J[local], xi[local], bound[local])
         ids = idx if whole else [idx[i] for i in local]
-        if not whole and not _ANY(pattern, axis=None):  # (whole: ``some`` says it)
+        if not whole and not anyof(pattern):  # (whole: ``some`` says it)
             ref = closed_forms(variant, J_l, xi_l, problems, ids)
         else:
             ref = _restricted(variant, J_l, xi_l, ~pattern, bound_l[:, pattern])
@@ -185,7 +205,7 @@ def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.
     # The scale of the gradient's terms, |∇f(0)| = |q| and |∇f(θ̇)| (both linear in ξ), so
     # that the sign test means the same for a twist of 1 m/s and one of 1e-5 m/s.
     g, q = variant.gradient_pair_batch(J_s, xi_s, rows(ref))
-    scale = _MAX(np.maximum(np.abs(g), np.abs(q)), axis=1, keepdims=True)
+    scale = row_max(np.maximum(np.abs(g), np.abs(q)))[:, None]
     if offset is not None:  # ... and |Pz|, the size of the terms ξ − Jz was formed from
         scale = np.maximum(scale, _MAX(np.abs(variant.gradient_batch(
             J_s, np.zeros_like(xi_s), rows(offset))), axis=1, keepdims=True))
@@ -207,4 +227,4 @@ def _wrong_multipliers(variant: Variant, J: np.ndarray, xi: np.ndarray, ref: np.
     return wrong_lo, wrong_hi
 
 
-__all__ = ["SINGULAR", "certified", "closed_forms", "zero_singular"]
+__all__ = ["SINGULAR", "allof", "anyof", "certified", "closed_forms", "row_max", "zero_singular"]
