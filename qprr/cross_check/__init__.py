@@ -9,7 +9,12 @@ leaves it — in a few rounds of a primal–dual active-set method started from 
 so that an iterative solver stopping just short of a bound is judged against the right formula.
 Rows that share an active set share one batched closed form per round
 (:meth:`~qprr.variants.Variant.closed_form_restricted_batch`), and the condition bounds,
-strictness and KKT signs of a block are computed for all its rows at once.
+strictness and KKT signs of a block are computed for all its rows at once. The same code stays
+cheap at K = 1 (one :func:`qprr.solve` or ``Stepper.step``), where numpy's per-call overhead is
+the cost: no copies when one active set covers all rows, one matmul for both gradients of the
+KKT test (:meth:`~qprr.variants.Variant.gradient_pair_batch`), row maxima and boolean tests
+through argmax and count_nonzero rather than ufunc reductions, and no condition bound for the
+active-set test unless a bound is active (:mod:`qprr.cross_check.active_set` has the rounds).
 
 The tolerance is relative, tol·‖θ̇_closed‖∞ + :data:`ATOL` times the problem's rate scale
 (‖ξ‖∞/‖J‖max, or the box's largest bound or the answer's size when smaller). When the answers
