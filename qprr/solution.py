@@ -115,21 +115,15 @@ class Solutions:
         return cast(np.ndarray, self.active.sum(axis=1))
 
     def __getitem__(self, k: int) -> Solution:
+        # (positional arguments: a one-problem solve builds one Solution per call, and keyword
+        # arguments cost about as much again as the construction itself)
         return Solution(
-            qdot=self.qdot[k],
-            closed_form=None if self.closed_form is None else self.closed_form[k],
-            deviation=float(self.deviation[k]),
-            tolerance=float(self.tolerance[k]),
-            active=self.active[k],
-            residual=float(self.residual[k]),
-            solver=self.solver,
-            solve_time=float(self.solve_time[k]),
-            lb=None if self.lb is None else self.lb[k],
-            ub=None if self.ub is None else self.ub[k],
-            fallback=None if self.fallback is None else self.fallback[k],
-            rho=float(self.rho[k]),
-            scale=float(self.scale[k]),
-        )
+            self.qdot[k], None if self.closed_form is None else self.closed_form[k],
+            float(self.deviation[k]), float(self.tolerance[k]), self.active[k],
+            float(self.residual[k]), self.solver, float(self.solve_time[k]),
+            None if self.lb is None else self.lb[k], None if self.ub is None else self.ub[k],
+            None if self.fallback is None else self.fallback[k], float(self.rho[k]),
+            float(self.scale[k]))
 
     @staticmethod
     def of(sol: Solution) -> Solutions:
