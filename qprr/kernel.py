@@ -235,8 +235,7 @@ class Kernel:
         ``Z`` (K×n): the preferred rates; the check is then that of u = θ̇ − z against ξ − Jz
         and the box − z (:func:`~qprr.secondary.shifted`), the closed forms reported
         z + J^†(ξ − Jz)."""
-        r = np.matmul(J, X[..., None])[..., 0]  # (matmul: einsum's wrapper costs more at K = 1)
-        r -= xi
+        r = np.matmul(J, X[..., None])[..., 0] - xi  # (einsum's wrapper costs more at K = 1)
         residual = np.sqrt(np.add.reduce(r * r, axis=1))
         name = self.backend.name if solver is None else solver
         rho = self.variant.damping_batch(J)
