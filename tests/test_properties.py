@@ -383,12 +383,16 @@ def _kkt(P, q, A, b, lb, ub, lo: np.ndarray, hi: np.ndarray):
     return _np(x), _np(g)
 
 
-def _certified(P, q, A, b, lb, ub, guess: np.ndarray) -> np.ndarray | None:
+def _certified(P, q, A, b, lb, ub, guess: np.ndarray,
+               relative: bool = False) -> np.ndarray | None:
     """The exact minimizer from an active-set guess, after a few primal–dual corrections,
-    certified by KKT (free joints within bounds, multipliers of the right sign); None if not."""
+    certified by KKT (free joints within bounds, multipliers of the right sign); None if not.
+    The guess's joints within 1e-9·max(1, ‖guess‖∞) of a bound start at it (``relative``:
+    within 1e-9·‖guess‖∞, for boxes far below 1)."""
     n = P.rows
     Pn, qn = np.array(P.tolist(), dtype=float), _np(q)
-    scale = 1e-9 * max(1.0, float(np.max(np.abs(guess))))
+    size = float(np.max(np.abs(guess))) if guess.size else 0.0
+    scale = 1e-9 * (size if relative else max(1.0, size))
     hi = np.isfinite(ub) & (guess >= ub - scale)
     lo = np.isfinite(lb) & (guess <= lb + scale) & ~hi
     for _ in range(3 * n + 2):
@@ -513,6 +517,8 @@ def wrong_answer(prob: Problem, sol, ref: Ref | None = None) -> str:
         return f"malformed qdot {x!r}"
     if ref.kind == "x":
         ok, rel = within(x, ref.x, floor=floor)
+        if not ok and _better_certified(prob, x, ref.x, floor):
+            return ""  # the reference was the worse of two KKT points (see _better_certified)
         return "" if ok else f"relative error {rel:.3g} vs the reference"
     if ref.kind == "task":
         ok, rel = within(prob.J @ x, prob.J @ ref.x, floor=floor * float(np.max(np.abs(prob.J))))
@@ -525,6 +531,31 @@ def wrong_answer(prob: Problem, sol, ref: Ref | None = None) -> str:
                       and np.all(x <= ub + 1e-9 * np.maximum(1, np.abs(ub))))
         return "" if ok and inside else "answer to an infeasible problem"
     return ""
+
+
+def _better_certified(prob: Problem, x: np.ndarray, ref_x: np.ndarray, floor: float) -> bool:
+    """Is qprr's x, which the reference disagrees with, itself the certified minimizer?
+
+    The reference certifies its point by KKT with a multiplier slack (``_certified``); where
+    a multiplier is of the order of round-off (a box of 1e-10 rad/s on an ill-conditioned
+    objective), two points can pass that test. Then x counts as right when the same
+    certification started from x's own active set gives x back and its exact objective (40
+    digits, the textbook objective's data) is not above the reference's: of two feasible points
+    the reference with the higher objective is not the minimizer. (The certification starts
+    from the joints within 1e-9·‖x‖∞ of a bound: the reference's own start, within 1e-9 of
+    one, puts a joint whose box is 1e-10 wide at both of its bounds.)"""
+    lb = np.full(x.size, -np.inf) if prob.lb is None else prob.lb
+    ub = np.full(x.size, np.inf) if prob.ub is None else prob.ub
+    P, q, A, b = _qp_data(prob)
+    mine = _certified(P, q, A, b, lb, ub, x, relative=True)
+    if mine is None or not within(x, mine, floor=floor)[0]:
+        return False
+
+    def f(v: np.ndarray) -> mpmath.mpf:
+        y = _mp(v).T
+        return (y.T * P * y)[0] / 2 + (q.T * y)[0]
+
+    return bool(f(mine) <= f(ref_x))
 
 
 def bound_violation(lb, ub, x) -> str:
@@ -1433,3 +1464,23 @@ def test_p8_joint_limits_keep_their_own_arrays(solve_first: bool) -> None:
     assert not isinstance(out, BaseException), repr(out)
     np.testing.assert_allclose(out.qdot, ref.qdot, rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(lim.q_min, -np.ones(4))
+
+
+def test_the_reference_is_not_fooled_by_a_box_at_round_off_scale():
+    """fuzz_report seed 3 found a DampedWeighted problem (ρ = 1.4e-4, cond(P) ≈ 7e8) whose
+    joint 8 has the box ±2.8e-10 rad/s: the reference put that joint at its upper bound (its
+    start counts joints within 1e-9 of a bound as at it) and passed its multiplier test within
+    slack, while qprr's answer, at the lower bound, is the exact KKT point with the lower
+    40-digit objective. qprr's answer is judged right; an answer moved off its optimum is
+    still wrong."""
+    p = Params(m=4, n=8, rank="exact", vkind="dw", rcond=0.0, rho=0.0001374049297467447,
+               wkind="diag", wcond=21.756961803895532, wx="full", limits="active",
+               xi_scale=2.9968890461576815e-06, j_scale=1.0, seed=2011760812, solver=None)
+    prob = build(p)
+    sol = run_solve(prob)
+    ref = reference(prob)
+    assert not within(sol.qdot, ref.x, floor=rate_floor(prob.J, prob.xi))[0]  # they differ
+    assert classify(prob, sol, ref) == {}
+    off = sol.qdot.copy()
+    off[7] = 0.0  # inside its box, off the optimum
+    assert wrong_answer(prob, replace(sol, qdot=off), ref)
