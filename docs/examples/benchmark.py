@@ -63,7 +63,7 @@ WINDOW = 1000  # consecutive steps for (c)
 robot = qprr.Robot.load("panda")
 path = demo_path(robot, duration_scale=DURATION / 8.0)  # the demo path lasts 8 s at scale 1
 variant = qprr.Damped(rho=RHO)
-eye6 = np.eye(6)
+damping = RHO**2 * np.eye(6)  # ρ²I, made once (as in bench_calls.py and bench_joints.py)
 
 # --- the inputs: one plan, then velocity limits that bind near its peaks -------------------
 free = qprr.resolved_rate(robot, path, robot.home, variant, dt=DT,
@@ -109,7 +109,7 @@ def numpy_block(b0: int, b1: int) -> np.ndarray:
     q, out = qs[b0], np.empty((b1 - b0, robot.n))
     for k in range(b0, b1):
         robot.jacobian_into(q, J_buf)
-        q = q + DT * (J_buf.T @ np.linalg.solve(J_buf @ J_buf.T + RHO**2 * eye6, xi[k]))
+        q = q + DT * (J_buf.T @ np.linalg.solve(J_buf @ J_buf.T + damping, xi[k]))
         out[k - b0] = q
     return out
 
