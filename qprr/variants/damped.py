@@ -63,8 +63,14 @@ class DampedWeighted(Variant):
     Wx: np.ndarray | None = field(default=None, compare=False)
 
     name: ClassVar[str] = "damped_weighted"
-    # ρ²I per n of a constant ρ, set per instance by __post_init__ (None: ρ depends on J)
+    #: ρ is the constant ``rho``: :meth:`damping` is not overridden (set per class).
+    constant_rho: ClassVar[bool] = True
+    # ρ²I per n of the constant ρ, made on first use by qp_into (None: not made for this one)
     _rho2_eye: ClassVar[dict[int, np.ndarray] | None] = None
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        cls.constant_rho = cls.damping is DampedWeighted.damping
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "rho", check_rho(self.rho))
@@ -74,9 +80,7 @@ class DampedWeighted(Variant):
                 object.__setattr__(self, attr, check_spd(value, None, attr))
         if self.W is not None:
             object.__setattr__(self, "_W_chol", np.linalg.cholesky(self.W))
-        # ρ²I per n of a constant ρ (damping() not overridden), made on first use: qp_into adds
-        # it in one call
-        if not overrides(self, "damping", DampedWeighted):
+        if self.constant_rho:  # (qp_into adds ρ²I in one call)
             object.__setattr__(self, "_rho2_eye", {})
 
     def damping(self, J: np.ndarray) -> float:
@@ -86,7 +90,7 @@ class DampedWeighted(Variant):
     def damping_batch(self, J: np.ndarray) -> np.ndarray:
         """:meth:`damping` over a stack J (K×m×n) → (K,): the constant ρ without a loop unless
         a subclass makes :meth:`damping` depend on J."""
-        if not overrides(self, "damping", DampedWeighted):
+        if self.constant_rho:
             return np.full(len(J), self.rho)
         return np.array([self.damping(Jk) for Jk in J], dtype=np.float64).reshape(len(J))
 
@@ -123,25 +127,20 @@ class DampedWeighted(Variant):
         """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,)."""
         JtWx = J.T if self.Wx is None else J.T.dot(self.task_weight(J.shape[0]))
         np.dot(JtWx, J, out=P)
+        rho = self.rho if self.constant_rho else self.damping(J)
         eyes = self._rho2_eye
-        rho = self.damping(J) if eyes is None else self.rho
         if self.W is not None:
             P += rho * rho * self.joint_weight(J.shape[1])
-        elif eyes is not None:
+        elif eyes is not None:  # the constant ρ's ρ²I, kept: one add, cheaper than a strided one
             eye = eyes.get(P.shape[0])
-            # the constant ρ's ρ²I, kept: one add, cheaper than a strided one
-            np.add(P, self._damping_identity(P.shape[0]) if eye is None else eye, out=P)
+            if eye is None:
+                eye = eyes[P.shape[0]] = frozen(rho * rho * np.eye(P.shape[0]))
+            np.add(P, eye, out=P)
         else:
             add_to_diagonal(P, rho * rho)
         np.dot(JtWx, xi, out=q)
         np.negative(q, out=q)
         return QP(P, q)
-
-    def _damping_identity(self, n: int) -> np.ndarray:
-        """ρ²I (n×n) of the constant ρ, made once per n (read-only)."""
-        assert self._rho2_eye is not None  # (called only for a constant ρ)
-        eye = self._rho2_eye[n] = frozen(self.rho * self.rho * np.eye(n))
-        return eye
 
     def closed_form(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
         """W⁻¹Jᵀ(JW⁻¹Jᵀ + ρ²W_x⁻¹)⁻¹ξ (damped least squares, Lynch & Park §6.3; Wampler 1986)."""
@@ -288,8 +287,7 @@ class DampedWeighted(Variant):
         rhs[..., 0] -= xi
         np.negative(xi, out=rhs[..., 1])
         G = np.matmul(J.transpose(0, 2, 1), rhs)  # (K×n×2)
-        rho2 = (self.rho**2 if not overrides(self, "damping", DampedWeighted)
-                else self.damping_batch(J)[:, None] ** 2)  # (a constant ρ, or ρ_k)
+        rho2 = self.rho**2 if self.constant_rho else self.damping_batch(J)[:, None] ** 2
         return G[..., 0] + rho2 * qdot, G[..., 1]
 
     def objective(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> float:
@@ -308,8 +306,8 @@ class DampedWeighted(Variant):
         ρ_k > 0 (P ⪰ ρ_k²W is positive definite), the one-problem test elsewhere."""
         if overrides(self, "strictly_convex", DampedWeighted):
             return super().strictly_convex_batch(J)
-        if self.rho > 0.0 and not overrides(self, "damping", DampedWeighted):
-            return np.ones(len(J), dtype=bool)  # (a constant ρ > 0)
+        if self.rho > 0.0 and self.constant_rho:
+            return np.ones(len(J), dtype=bool)
         out = self.damping_batch(J) > 0.0
         for k in np.flatnonzero(~out):
             out[k] = self.strictly_convex(J[k])
@@ -331,8 +329,8 @@ class DampedWeighted(Variant):
         one :meth:`condition_bound` per problem when some ρ_k = 0."""
         if overrides(self, "condition_bound", DampedWeighted):
             return super().condition_bound_batch(J)
-        rho2: float | np.ndarray = self.rho**2  # (a constant ρ, unless damping depends on J)
-        if overrides(self, "damping", DampedWeighted):
+        rho2: float | np.ndarray = self.rho**2
+        if not self.constant_rho:
             rho2 = self.damping_batch(J) ** 2
             if not rho2.all():  # (some ρ_k = 0)
                 return super().condition_bound_batch(J)
