@@ -66,6 +66,7 @@ class DeferredChecks:
         self.count = 0
         #: The bounds are tested with the block's cross-check (none with policy "off").
         self.bounds_later = kernel.policy != "off" and self.B is not None
+        self._box_reads_prev = any(kernel.uses_qdot_prev)  # (a twin's box is then its own)
 
     def room(self, rows: int) -> bool:
         """Is there room for ``rows`` more rows before a :meth:`flush`?"""
@@ -73,26 +74,37 @@ class DeferredChecks:
 
     def solve(self, J: np.ndarray, xi: np.ndarray, q: np.ndarray, h: float | None,
               tag: int, z: np.ndarray | None = None,
-              qdot_prev: np.ndarray | None = None, out: np.ndarray | None = None
-              ) -> np.ndarray:
+              qdot_prev: np.ndarray | None = None, out: np.ndarray | None = None,
+              twin: bool = False) -> np.ndarray:
         """θ̇ of the variant's QP at (J, ξ) with the box of (q, h) (and θ̇_prev ``qdot_prev``),
         preferred rate ``z``, unchecked until the next :meth:`flush` (or :meth:`check`); the row
         carries ``tag`` (the integrator's step). J may be the row's own buffer
         ``self.row_J()``. A refused solve gets the kernel's failure policy at once (its
         answer is checked by the fallback). The answer is returned as a new array, or written into
-        ``out`` (n,) when given."""
+        ``out`` (n,) when given.
+
+        ``twin``: the row before has the same J, q, h and z, and only ξ and θ̇_prev differ (the
+        spline's node rate and the step's rate at θ_k): its box is copied when no constraint
+        reads θ̇_prev, and the backend is told that P and A are the row before's
+        (:meth:`~qprr.backends.Backend.solve_same_matrices`). The row is checked as any other."""
         i = self.count
         if J is not self._J_rows[i]:
             self.J[i] = J
         self.xi[i] = xi
         kernel = self.kernel
-        lb, ub = kernel.box(q, h, None if self._B_rows is None else self._B_rows[i], qdot_prev)
+        B = None if self._B_rows is None else self._B_rows[i]
+        if twin and B is not None and i and not self._box_reads_prev:
+            B[...] = self._B_rows[i - 1]  # type: ignore[index]  # (B set: _B_rows is)
+            lb, ub = B[0], B[1]
+        else:
+            lb, ub = kernel.box(q, h, B, qdot_prev)
         if z is not None:
             self.Z[i], self.preferred = z, True
         elif self.preferred:  # (a block's rows are zero until one has a preferred rate)
             self.Z[i] = 0.0
         try:
-            result = kernel.solve(J, xi, lb, ub, z=z, check_bounds=not self.bounds_later)
+            result = kernel.solve(J, xi, lb, ub, z=z, check_bounds=not self.bounds_later,
+                                  same_matrices=twin and i > 0)
             x, t, why = result.x, result.solve_time, None
             if kernel.preserve_direction:  # (S stays 1 otherwise)
                 self.S[i] = result.extras["scale"]

@@ -148,16 +148,17 @@ class Kernel:
     def solve(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray | None,
               ub: np.ndarray | None, solver: Backend | None = None,
               equilibrate: bool = False, z: np.ndarray | None = None,
-              check_bounds: bool = True) -> BackendResult:
+              check_bounds: bool = True, same_matrices: bool = False) -> BackendResult:
         """The variant's QP with the box through the backend (or ``solver``), unchecked; the
         answer lies within the box (``check_bounds=False``: the caller tests it, as
         :class:`~qprr.deferred.DeferredChecks` does for a block). ``equilibrate`` scales the
-        objective by 1/max|P| and each equality row by 1/max|A_i| first (the same minimizer,
-        for backends whose absolute tolerances misjudge a badly scaled problem). With
+        objective by 1/max|P| and each equality row by 1/max|A_i| first (the same minimizer, for
+        backends whose absolute tolerances misjudge a badly scaled problem). With
         ``preserve_direction`` the QP is that of α ξ (:meth:`scale`), α in ``extras["scale"]``.
-        ``z``: the preferred rate, solved as the QP in u = θ̇ − z
-        (:func:`~qprr.secondary.shifted`); the result is θ̇. Raises SolverError,
-        InfeasibleError (InputError: ``z`` with ``preserve_direction``)."""
+        ``z``: the preferred rate (the QP in u = θ̇ − z, :func:`~qprr.secondary.shifted`; the
+        result is θ̇). ``same_matrices``: J, hence P and A, are those of the backend's last
+        solved call (:meth:`~qprr.backends.Backend.solve_same_matrices`).
+        Raises SolverError, InfeasibleError (InputError: ``z`` with ``preserve_direction``)."""
         if z is not None:
             if self.preserve_direction:
                 raise InputError("qdot_pref", "a preferred rate (qdot_pref, secondary=) and "
@@ -165,7 +166,8 @@ class Kernel:
                                               "defined: pass one of them.")
             xi_u, lb_u, ub_u = shifted(J, xi, lb, ub, z)
             try:
-                result = self.solve(J, xi_u, lb_u, ub_u, solver, equilibrate, None, check_bounds)
+                result = self.solve(J, xi_u, lb_u, ub_u, solver, equilibrate, None,
+                                    check_bounds, same_matrices)
             except InfeasibleError:  # (feasibility does not depend on z: say it of θ̇)
                 assert lb is not None and ub is not None  # only a box makes it infeasible
                 raise self._infeasible(J, xi, lb, ub) from None
@@ -182,10 +184,11 @@ class Kernel:
         if equilibrate:
             qp = _equilibrated(qp)
         box = lb is not None and self.bounded  # (else the box is not passed to the backend)
+        send = solver.solve_same_matrices if same_matrices and solver is self.backend \
+            else solver.solve_trusted
         try:
             try:
-                result = solver.solve_trusted(qp.P, qp.q, qp.A, qp.b, lb if box else None,
-                                              ub if box else None)
+                result = send(qp.P, qp.q, qp.A, qp.b, lb if box else None, ub if box else None)
             except QprrError:
                 raise
             except Exception as err:  # a backend of the caller's may raise anything
@@ -329,12 +332,10 @@ class Kernel:
         return err
 
     def _fallback_backend(self, name: str) -> Backend | None:
-        if name not in self._fallbacks:
-            try:
-                self._fallbacks[name] = backend(name)
-            except SolverError:
-                return None
-        return self._fallbacks[name]
+        try:
+            return self._fallbacks.setdefault(name, self._fallbacks.get(name) or backend(name))
+        except SolverError:
+            return None
 
     def _infeasible(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray,
                     ub: np.ndarray) -> InfeasibleError:

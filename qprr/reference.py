@@ -274,7 +274,9 @@ class RateField:
         :meth:`__call__` with its cross-check deferred to ``deferred``'s next flush. With a
         ``node`` twist, the rate with that twist (and the same J, box and closed-loop term,
         θ̇_prev ``node_prev``) is solved first, into the row before this one, and kept as
-        :attr:`node_rate`. ``sample``: q is θ_k of that sample (see :attr:`samples`)."""
+        :attr:`node_rate`; this row is then its twin (:meth:`DeferredChecks.solve`: its box and
+        the QP's matrices are not made again). ``sample``: q is θ_k of that sample (see
+        :attr:`samples`)."""
         stepper = self.stepper
         q = stepper._check_q(q)
         J, g = self._kinematics(q, sample, checked=True)
@@ -288,10 +290,11 @@ class RateField:
             xi = xi + e
             if node is not None:
                 node = node + e
-        if node is not None:
+        if node is not None:  # (then the step's row is its twin: the same J, box and P)
             self.node_rate = deferred.solve(J, stepper._check_twist(node), q, dt, k, z,
                                             node_prev)
-        return deferred.solve(J, stepper._check_twist(xi), q, dt, k, z, qdot_prev)
+        return deferred.solve(J, stepper._check_twist(xi), q, dt, k, z, qdot_prev,
+                              twin=node is not None)
 
     def __call__(self, t: float, q: np.ndarray, dt: float, k: int,
                  xi: np.ndarray | None = None, qdot_prev: np.ndarray | None = None, *,

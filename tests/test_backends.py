@@ -604,3 +604,30 @@ def test_only_backends_that_check_their_answers_skip_the_kernels_check():
     J = np.vstack([np.eye(3), np.zeros((3, 3))])
     with pytest.raises(qprr.SolverError, match="NaN or inf"):
         qprr.solve(J, np.ones(6), qprr.Damped(rho=0.1), solver=Nan(), fallback=False)
+
+
+def test_solve_same_matrices_is_solve_trusted_unless_a_backend_keeps_a_factorization():
+    """The twin-row hint: by default the plain solve_trusted (a backend of the user's needs
+    nothing new); DAQP updates q and the bounds only and keeps its factorization, with the same
+    answer; a subclass overriding it does not inherit ``checks_results``."""
+    from qprr.backends import QpsolversBackend
+    from qprr.fastpath import DaqpBackend
+
+    rng = np.random.default_rng(4)
+    J = rng.normal(size=(6, 7))
+    P, lb, ub = J.T @ J + 0.01 * np.eye(7), -np.full(7, 0.3), np.full(7, 0.3)
+    q1, q2 = -J.T @ rng.normal(size=6), -J.T @ rng.normal(size=6)
+    plain = QpsolversBackend("daqp")
+    daqp = DaqpBackend()
+    daqp.solve_trusted(P, q1, None, None, lb, ub)
+    again = daqp.solve_same_matrices(P, q2, None, None, lb, ub)
+    assert daqp.factorizations_kept == 1
+    np.testing.assert_allclose(again.x, plain.solve_same_matrices(P, q2, None, None, lb, ub).x,
+                               rtol=0, atol=1e-12)
+    assert np.isclose(np.abs(again.x).max(), 0.3)  # (a bound active: the active set moved)
+
+    class Own(DaqpBackend):
+        def solve_same_matrices(self, P, q, A, b, lb, ub):  # type: ignore[override]
+            return self.solve_trusted(P, q, A, b, lb, ub)
+
+    assert not Own.checks_results

@@ -66,3 +66,73 @@ def test_flush_names_the_first_row_that_fails_its_check(rows) -> None:
     np.testing.assert_allclose(sols.qdot, [qprr.Damped(rho=RHO).closed_form(J[k], xi[k])
                                            for k in range(5)], rtol=0, atol=1e-12)
     assert deferred.room(32)
+
+
+@pytest.mark.parametrize("kind", ["damped", "moore_penrose", "weighted", "damped_weighted"])
+def test_a_twin_row_is_the_answer_of_its_own_solve(rows, kind) -> None:
+    """A row solved as the twin of the row before (the same J, q, h; another twist) keeps DAQP's
+    factorization and copies the box, and gives the answer, box and check of solving it alone."""
+    from kernel_helpers import make_variant
+
+    robot, J, xi, q, limits = rows
+    variant = make_variant(kind, robot.n)
+    box = limits if kind == "damped" or kind == "damped_weighted" else None
+    daqp = DaqpBackend()
+    deferred = DeferredChecks(Kernel(variant, as_constraints(box, robot.n), daqp, robot.n),
+                              6, robot.n, size=2 * len(q))
+    other = 1.5 * xi[::-1]
+    for k in range(len(q)):
+        deferred.solve(J[k], xi[k], q[k], DT, k)
+        deferred.solve(J[k], other[k], q[k], DT, k, twin=True)
+    assert daqp.factorizations_kept == len(q)
+    sols, _, failing = deferred.flush()
+    assert failing is None
+    one = Kernel(variant, as_constraints(box, robot.n), DaqpBackend(), robot.n)
+    for k in range(len(q)):
+        for row, twist in ((2 * k, xi[k]), (2 * k + 1, other[k])):
+            ref = one.solve_checked(J[k], twist, *one.box(q[k], DT))
+            np.testing.assert_allclose(sols.qdot[row], ref.qdot, rtol=0, atol=1e-12)
+            assert sols.n_active[row] == ref.n_active
+            if box is not None:
+                np.testing.assert_array_equal(sols.lb[row], ref.lb)
+                np.testing.assert_array_equal(sols.ub[row], ref.ub)
+    if box is not None:
+        assert np.count_nonzero(sols.n_active[1::2]) > 0  # twins with an active bound too
+
+
+def test_a_twin_row_gets_its_own_box_when_the_box_reads_the_previous_rate(rows) -> None:
+    """With acceleration limits the box depends on θ̇_prev: a twin with another θ̇_prev gets
+    the box of that θ̇_prev, not a copy of the row before's."""
+    robot, J, xi, q, _ = rows
+    limits = qprr.JointLimits(robot.q_min, robot.q_max, 2.0, qddot_max=20.0)
+    kernel = Kernel(qprr.Damped(rho=RHO), as_constraints(limits, robot.n), DaqpBackend(),
+                    robot.n)
+    deferred = DeferredChecks(kernel, 6, robot.n, size=2)
+    prev_a, prev_b = np.zeros(robot.n), np.full(robot.n, 0.1)
+    deferred.solve(J[0], xi[0], q[0], DT, 0, qdot_prev=prev_a)
+    deferred.solve(J[0], xi[1], q[0], DT, 0, qdot_prev=prev_b, twin=True)
+    sols, _, failing = deferred.flush()
+    assert failing is None
+    for row, prev in ((0, prev_a), (1, prev_b)):
+        lb, ub = limits.bounds(q[0], DT, prev)
+        np.testing.assert_array_equal(sols.lb[row], lb)
+        np.testing.assert_array_equal(sols.ub[row], ub)
+    assert not np.array_equal(sols.lb[0], sols.lb[1])
+
+
+def test_a_twin_after_a_failed_solve_is_solved_afresh(rows) -> None:
+    """DAQP drops its model after a failure: the next twin cannot keep a factorization that is
+    gone, and is solved on a fresh model (a build, not a kept factorization)."""
+    robot, J, xi, q, limits = rows
+    daqp = DaqpBackend()
+    kernel = _kernel(limits, daqp, robot.n)
+    deferred = DeferredChecks(kernel, 6, robot.n, size=4)
+    deferred.solve(J[0], xi[0], q[0], DT, 0)
+    daqp.reset()  # (what a failed solve does)
+    builds = daqp.builds
+    deferred.solve(J[0], xi[1], q[0], DT, 0, twin=True)
+    assert daqp.factorizations_kept == 0 and daqp.builds == builds + 1
+    sols, _, failing = deferred.flush()
+    assert failing is None
+    ref = kernel.solve_checked(J[0], xi[1], *kernel.box(q[0], DT))
+    np.testing.assert_allclose(sols.qdot[1], ref.qdot, rtol=0, atol=1e-12)

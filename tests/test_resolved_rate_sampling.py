@@ -1,6 +1,7 @@
 """What resolved_rate computes once around the step kernel (issue 11): the path sampled in
-batches, RK4's stage poses, the closed-loop error twist, and the result's kinematics kept from
-the integration. Each is checked against the quantity computed independently, one at a time."""
+batches, RK4's stage poses, the closed-loop error twist, the result's kinematics kept from the
+integration, and each step's row solved as the twin of its sample's node-rate row. Each is
+checked against the quantity computed independently, one at a time."""
 
 from __future__ import annotations
 
@@ -101,3 +102,27 @@ def test_kept_kinematics_of_a_partial_result() -> None:
     partial = info.value.partial
     assert 1 < len(partial) < 101
     _check_kinematics(ur5e, partial, "body")
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_the_step_row_is_solved_as_the_twin_of_the_node_row(panda: qprr.Robot,
+                                                            integrator: str) -> None:
+    """Each sample's step rate is solved as the twin of its node rate (the same J, box and P):
+    DAQP keeps its factorization for every step, and the plan is that of a backend that is
+    given no such hint (solve_same_matrices = solve_trusted), bounds active or not."""
+    from qprr.backends import DaqpBackend
+
+    class Plain(DaqpBackend):
+        def solve_same_matrices(self, P, q, A, b, lb, ub):  # type: ignore[override]
+            return self.solve_trusted(P, q, A, b, lb, ub)
+
+    path = demo_path(panda, duration_scale=0.03)
+    limits = qprr.JointLimits(panda.q_min, panda.q_max, 0.4)  # (bounds active on this path)
+    kw = dict(dt=0.005, limits=limits, gain=5.0, integrator=integrator)
+    daqp, plain = DaqpBackend(), Plain()
+    a = qprr.resolved_rate(panda, path, panda.home, qprr.Damped(rho=0.05), solver=daqp, **kw)
+    b = qprr.resolved_rate(panda, path, panda.home, qprr.Damped(rho=0.05), solver=plain, **kw)
+    assert daqp.factorizations_kept == len(a) - 1 and plain.factorizations_kept == 0
+    assert a.n_active.max() >= 1
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(a.qdot, b.qdot, rtol=0, atol=1e-11)

@@ -102,8 +102,9 @@ class Backend:
         tolerance: Default relative cross-check tolerance on max |θ̇_QP − θ̇_closed|.
         checks_results: True when every result's x has passed :func:`checked_result` (or an
             equal test) inside the backend, so that the kernel need not repeat it: qprr's own
-            backends declare it; a subclass that overrides ``solve`` or ``solve_trusted``
-            without declaring it again gets False, and its answers are checked by the kernel.
+            backends declare it; a subclass that overrides ``solve``, ``solve_trusted`` or
+            ``solve_same_matrices`` without declaring it again gets False, and its answers are
+            checked by the kernel.
     """
 
     name: str = "backend"
@@ -113,7 +114,8 @@ class Backend:
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         if "checks_results" not in cls.__dict__ and (
-                "solve" in cls.__dict__ or "solve_trusted" in cls.__dict__):
+                "solve" in cls.__dict__ or "solve_trusted" in cls.__dict__
+                or "solve_same_matrices" in cls.__dict__):
             cls.checks_results = False  # (its own solve: the kernel checks what it returns)
 
     @property
@@ -150,6 +152,23 @@ class Backend:
         shapes, A and b both set or both None, lb and ub both set or both None, lb ≤ ub); a
         backend may skip its own input checks here. By default it is :meth:`solve`."""
         return self.solve(P, q, A, b, lb, ub, initvals)
+
+    def solve_same_matrices(
+        self,
+        P: np.ndarray,
+        q: np.ndarray,
+        A: np.ndarray | None,
+        b: np.ndarray | None,
+        lb: np.ndarray | None,
+        ub: np.ndarray | None,
+    ) -> BackendResult:
+        """:meth:`solve_trusted` for a QP whose P and A are those of this backend's last
+        solved call (only q, b and the bounds may differ), as when the same Jacobian is solved
+        for a second twist (:meth:`qprr.deferred.DeferredChecks.solve` with ``twin=True``). A
+        backend that keeps a model may update only q, b and the bounds and keep its
+        factorization of P (:class:`~qprr.backends.DaqpBackend` does). By default it is
+        :meth:`solve_trusted`."""
+        return self.solve_trusted(P, q, A, b, lb, ub)
 
     def buffers(self, n: int) -> tuple[np.ndarray, np.ndarray] | None:
         """The arrays (P n×n, q n) that a kept native model of n variables reads, for the

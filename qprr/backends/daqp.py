@@ -38,6 +38,8 @@ class DaqpBackend(FastBackend):
     #: (The kept model's x is DAQP's own float64 n-vector, tested finite in solve_trusted; any
     #: other call goes through FastBackend.solve_trusted and checked_result.)
     checks_results = True
+    #: Solved calls of :meth:`solve_same_matrices` that kept DAQP's factorization of H.
+    factorizations_kept = 0
 
     def _setup(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
@@ -66,15 +68,18 @@ class DaqpBackend(FastBackend):
         self._model = model
 
     def _update(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
-                lb: np.ndarray | None, ub: np.ndarray | None) -> None:
+                lb: np.ndarray | None, ub: np.ndarray | None, same: bool = False) -> None:
         """Copy a problem of the kept structure into the buffers the model reads and update
         the model from them; SolverError on failure. DAQP refactors H only when it is passed:
         DAQP's own H written in place (:meth:`buffers`, the kernel's way) always is, a P from
-        elsewhere only when it differs from the last. (Written out in one method: this runs
-        once per step, and method calls cost as much here as DAQP's own update.)"""
+        elsewhere only when it differs from the last; ``same`` (P and A those of the last solved
+        call, :meth:`solve_same_matrices`) passes neither H nor A, and DAQP keeps its
+        factorization. (Written out in one method: this runs once per step, and method calls
+        cost as much here as DAQP's own update.)"""
         H: np.ndarray | None = self._H
-        if P is self._H:  # written in place (buffers()): always refactored
-            pass
+        if same or P is self._H:  # (written in place, buffers(): always refactored unless same)
+            if same:
+                H = None
         elif self._H[0, 0] != P[0, 0] or not np.array_equal(self._H, P):  # (one float first)
             self._H[...] = P
         else:
@@ -86,11 +91,15 @@ class DaqpBackend(FastBackend):
             self._box_ub[...] = ub
             self._box_lb[...] = lb
         if A is not None:
-            self._A[...] = A
             self._bu[ms:] = b
             self._bl[ms:] = b
-            exitflag = self._model.update(H=H, f=self._f, A=self._A, bupper=self._bu,
-                                          blower=self._bl)
+            if same:
+                exitflag = self._model.update(H=None, f=self._f, bupper=self._bu,
+                                              blower=self._bl)
+            else:
+                self._A[...] = A
+                exitflag = self._model.update(H=H, f=self._f, A=self._A, bupper=self._bu,
+                                              blower=self._bl)
         elif ms:
             exitflag = self._model.update(H=H, f=self._f, bupper=self._bu, blower=self._bl)
         else:  # no constraint: daqp's update indexes bupper[0] when given empty bounds
@@ -112,13 +121,28 @@ class DaqpBackend(FastBackend):
         """The per-step path: a problem that fits the kept model is copied into its buffers
         and solved in place; anything else (and any failure, retried on a fresh model) goes
         through :meth:`FastBackend.solve_trusted`, so answers and errors are the same."""
+        return self._kept(P, q, A, b, lb, ub, initvals, False)
+
+    def solve_same_matrices(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None,
+                            b: np.ndarray | None, lb: np.ndarray | None,
+                            ub: np.ndarray | None) -> BackendResult:
+        """:meth:`solve_trusted` for P and A those of the last solved call: the kept model is
+        updated without H and A, and DAQP keeps its factorization of H (counted in
+        :attr:`factorizations_kept`). Without a kept model (none yet, or dropped after a
+        failure) it is :meth:`solve_trusted`."""
+        return self._kept(P, q, A, b, lb, ub, None, True)
+
+    def _kept(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None, b: np.ndarray | None,
+              lb: np.ndarray | None, ub: np.ndarray | None, initvals: np.ndarray | None,
+              same: bool) -> BackendResult:
+        """Solve on the kept model (``same``: without refactoring H, see :meth:`_update`)."""
         model = self._model
         if model is None or self._key != (q.shape[0], 0 if A is None else A.shape[0],
                                           lb is not None):
             return super().solve_trusted(P, q, A, b, lb, ub, initvals)
         start = time.perf_counter()
         try:
-            self._update(P, q, A, b, lb, ub)
+            self._update(P, q, A, b, lb, ub, same)
             x, _, exitflag, info = model.solve()
         except Exception:
             exitflag = None
@@ -128,6 +152,8 @@ class DaqpBackend(FastBackend):
             result.extras["retried"] = True
             return result
         self.updates += 1
+        if same:
+            self.factorizations_kept += 1
         return BackendResult(x, "solved", time.perf_counter() - start, self._extras(info))
 
     def _solve(self, initvals: np.ndarray | None) -> tuple[np.ndarray, dict[str, Any]]:
