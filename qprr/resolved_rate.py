@@ -239,6 +239,7 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
     # None (rk45, or a field without deferral): every evaluation checked at once
     stages = STAGES.get(step) if deferred is not None else None
     every = max(1, (len(t) - 1) // 100)
+    times = t.tolist()  # (Python floats: cheaper than numpy scalars in every evaluation)
     redo = -1  # the step taken up again with its evaluations checked at once
     checked: list[Solution] = []
     rest = np.zeros(len(q0)) if qdot0 is None else qdot0
@@ -301,18 +302,18 @@ def _integrate_fixed(field: RateField, t: np.ndarray, q0: np.ndarray,
                 bad = settle(k)
                 if bad is not None:
                     break
-            h = t[k + 1] - t[k]
+            h = times[k + 1] - times[k]
             first[0] = True
             try:
                 if k == redo or stages is None:
                     checked.clear()
-                    q_next = step(checked_rate, k, t[k], qs[-1], h, box, chain[k])
+                    q_next = step(checked_rate, k, times[k], qs[-1], h, box, chain[k])
                     diags.append(_diag(np.array([s.qdot for s in checked]),
                                        np.array([s.deviation for s in checked]),
                                        np.array([s.n_active for s in checked]),
                                        np.array([s.solve_time for s in checked])))
                 else:
-                    q_next = step(deferred_rate, k, t[k], qs[-1], h, box, chain[k])
+                    q_next = step(deferred_rate, k, times[k], qs[-1], h, box, chain[k])
                     diags.append(None)
             except QprrError as err:
                 if k == redo or stages is None:  # checked at once: the error stands
