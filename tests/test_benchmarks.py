@@ -9,6 +9,12 @@ answer. To time them::
 The inputs are those of docs/examples/benchmark.py, shortened: the Panda on the demo path at
 1 kHz with Damped(ρ = 0.05), position limits and velocity limits at 80 % of the unconstrained
 peak rates; a block of 250 Euler steps from the planned θ with the planned twists.
+
+The group ``calls`` times what users call (issue 11, as docs/examples/bench_calls.py does): the
+demo path in 0.5 s at 1 kHz planned by ``qprr.resolved_rate`` (Euler open loop and
+gain 5, RK4 gain 5, ``JointLimits.from_robot``) against the numpy loop doing the same work
+(sample the path and its log twists; Jacobian, closed-form DLS, Euler; the same feedback term),
+and mink in a closed loop.
 """
 
 from __future__ import annotations
@@ -156,3 +162,78 @@ def test_backend_call(benchmark, case, name, path):
     result = benchmark(backend.solve, qp.P, qp.q, None, None, lb, ub)
     exact = qprr.solve(J, twists[0], variant, limits=limits, q=q0, dt=DT, solver="daqp").qdot
     assert np.abs(result.x - exact).max() <= 1e-6 * max(1.0, np.abs(exact).max())
+
+
+# -- where users call it: resolved_rate, the numpy loop doing the same work, mink ---------------
+
+
+@pytest.fixture(scope="module")
+def calls():
+    """(robot, path, limits): the demo path in 0.5 s, the robot's own limits."""
+    robot = qprr.Robot.load("panda")
+    return robot, demo_path(robot, duration_scale=0.5 / 8), qprr.JointLimits.from_robot(robot)
+
+
+def numpy_plan(robot, path, gain):
+    """The numpy loop of bench_calls.py: θ_{k+1} = θ_k + Δt Jᵀ(JJᵀ + ρ²I)⁻¹(ξ_k + K·e_k)."""
+    samples = path.sample(DT)
+    twists, poses = samples.twists("log", "body"), samples.poses
+    J, damping, q = np.empty((6, robot.n)), RHO**2 * np.eye(6), robot.home.copy()
+    for k, xi in enumerate(twists):
+        robot.jacobian_into(q, J)
+        if gain:
+            xi = xi + gain * qprr.lie.log(qprr.lie.inverse(robot.last_pose()) @ poses[k])
+        q = q + DT * (J.T @ np.linalg.solve(J @ J.T + damping, xi))
+    return q
+
+
+@pytest.mark.benchmark(group="calls")
+@pytest.mark.parametrize("gain", [0.0, 5.0])
+def test_numpy_plan(benchmark, calls, gain):
+    robot, path, _ = calls
+    q = benchmark(numpy_plan, robot, path, gain)
+    # the same plan as resolved_rate's without limits (the QP is then the closed form)
+    free = qprr.resolved_rate(robot, path, robot.home, qprr.Damped(rho=RHO), dt=DT, gain=gain)
+    np.testing.assert_allclose(q, free.q[-1], atol=1e-10)
+
+
+@pytest.mark.benchmark(group="calls")
+@pytest.mark.parametrize(("integrator", "gain"), [("euler", 0.0), ("euler", 5.0),
+                                                  ("rk4", 5.0)])
+def test_resolved_rate(benchmark, calls, integrator, gain):
+    robot, path, limits = calls
+    traj = benchmark(qprr.resolved_rate, robot, path, robot.home, qprr.Damped(rho=RHO), dt=DT,
+                     limits=limits, gain=gain, integrator=integrator)
+    assert np.count_nonzero(traj.n_active) > 0  # the robot's own velocity limits bind here
+    assert (traj.q >= limits.q_min).all() and (traj.q <= limits.q_max).all()
+    assert (np.abs(traj.qdot) <= limits.qdot_max * (1 + 1e-9)).all()
+    assert (traj.deviation <= 1e-6).all()
+    if gain:  # the velocity limits hold the arm back; the closed loop then catches up
+        open_loop = qprr.resolved_rate(robot, path, robot.home, qprr.Damped(rho=RHO), dt=DT,
+                                       limits=limits)
+        assert traj.position_error[-1] < 0.5 * open_loop.position_error[-1]
+
+
+@pytest.mark.benchmark(group="calls")
+def test_mink_closed_loop(benchmark, calls):
+    mink = pytest.importorskip("mink")
+    robot, path, _ = calls
+    poses = path.sample(DT).poses
+
+    def plan():
+        configuration = mink.Configuration(robot.model)
+        configuration.update(robot.home)
+        task = mink.FrameTask("ee", "site", position_cost=1.0, orientation_cost=1.0)
+        mink_limits = [mink.ConfigurationLimit(robot.model)]
+        for k in range(len(poses) - 1):
+            task.set_target(mink.SE3.from_matrix(poses[k + 1]))
+            v = mink.solve_ik(configuration, [task], DT, "daqp", damping=RHO**2,
+                              limits=mink_limits)
+            configuration.integrate_inplace(v, DT)
+        return np.asarray(configuration.q[:robot.n])
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # mink warns on configurations at a limit (round-off)
+        q = benchmark(plan)
+    dp, _ = qprr.lie.pose_error(robot.fk(q), poses[-1])
+    assert dp < 2e-3  # mink follows the path (no velocity limit; it aims at each next pose)

@@ -4,7 +4,8 @@ Run from the repository root: ``python docs/examples/bench_calls.py`` (about a m
 loaded 2-core machine; ``QPRR_BENCH_SECONDS=5`` times the 5 s path of the issue instead of
 1 s). The Panda follows the demo path (``qprr.demo.demo_path``, scaled to QPRR_BENCH_SECONDS)
 at 1 kHz with ``Damped(rho=0.05)`` and ``JointLimits.from_robot``. In one process, methods
-interleaved round by round (three rounds, the median printed):
+interleaved round by round (three rounds; the fastest round is printed, the one least disturbed
+by other jobs on a shared machine):
 
 * numpy, open loop: sample the path, its log twists, and per step ``robot.jacobian_into``,
   θ̇ = Jᵀ solve(JJᵀ + ρ²I, ξ_k), θ_{k+1} = θ_k + Δt θ̇ — the same work as resolved_rate
@@ -143,7 +144,7 @@ with warnings.catch_warnings():
             start = time.perf_counter()
             run()
             times[name].append(time.perf_counter() - start)
-us = {k: 1e6 * statistics.median(v) / STEPS for k, v in times.items()}
+us = {k: 1e6 * min(v) / STEPS for k, v in times.items()}
 imports = import_times()
 
 
@@ -156,7 +157,7 @@ def baseline(name: str) -> float:
 
 
 print(f"Panda, Damped(rho={RHO}), JointLimits.from_robot; {STEPS} steps of {DT * 1e3:g} ms "
-      f"({SECONDS:g} s path); median of {ROUNDS} interleaved rounds; load average "
+      f"({SECONDS:g} s path); fastest of {ROUNDS} interleaved rounds; load average "
       f"{os.getloadavg()[0]:.1f} at the end.\n")
 print("| what | µs/step | vs numpy loop |")
 print("|---|---|---|")
