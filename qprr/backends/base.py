@@ -153,15 +153,9 @@ class Backend:
         backend may skip its own input checks here. By default it is :meth:`solve`."""
         return self.solve(P, q, A, b, lb, ub, initvals)
 
-    def solve_same_matrices(
-        self,
-        P: np.ndarray,
-        q: np.ndarray,
-        A: np.ndarray | None,
-        b: np.ndarray | None,
-        lb: np.ndarray | None,
-        ub: np.ndarray | None,
-    ) -> BackendResult:
+    def solve_same_matrices(self, P: np.ndarray, q: np.ndarray, A: np.ndarray | None,
+                            b: np.ndarray | None, lb: np.ndarray | None,
+                            ub: np.ndarray | None) -> BackendResult:
         """:meth:`solve_trusted` for a QP whose P and A are those of this backend's last
         solved call (only q, b and the bounds may differ), as when the same Jacobian is solved
         for a second twist (:meth:`qprr.deferred.DeferredChecks.solve` with ``twin=True``). A
