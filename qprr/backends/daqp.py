@@ -77,9 +77,10 @@ class DaqpBackend(FastBackend):
         factorization. (Written out in one method: this runs once per step, and method calls
         cost as much here as DAQP's own update.)"""
         H: np.ndarray | None = self._H
-        if same or P is self._H:  # (written in place, buffers(): always refactored unless same)
-            if same:
-                H = None
+        if same:  # (the last solved call's P and A: DAQP keeps its factorization)
+            H = None
+        elif P is self._H:  # written in place (buffers()): always refactored
+            pass
         elif self._H[0, 0] != P[0, 0] or not np.array_equal(self._H, P):  # (one float first)
             self._H[...] = P
         else:
