@@ -88,12 +88,13 @@ class DeferredChecks:
         reads θ̇_prev, and the backend is told that P and A are the row before's
         (:meth:`~qprr.backends.Backend.solve_same_matrices`). The row is checked as any other."""
         i = self.count
+        twin = twin and i > 0  # (the first row of a block has no row before in it)
         if J is not self._J_rows[i]:
             self.J[i] = J
         self.xi[i] = xi
         kernel = self.kernel
         B = None if self._B_rows is None else self._B_rows[i]
-        if twin and B is not None and i and not self._box_reads_prev:
+        if twin and B is not None and not self._box_reads_prev:
             B[...] = self._B_rows[i - 1]  # type: ignore[index]  # (B set: _B_rows is)
             lb, ub = B[0], B[1]
         else:
@@ -104,7 +105,7 @@ class DeferredChecks:
             self.Z[i] = 0.0
         try:
             result = kernel.solve(J, xi, lb, ub, z=z, check_bounds=not self.bounds_later,
-                                  same_matrices=twin and i > 0)
+                                  same_matrices=twin)
             x, t, why = result.x, result.solve_time, None
             if kernel.preserve_direction:  # (S stays 1 otherwise)
                 self.S[i] = result.extras["scale"]

@@ -1,8 +1,8 @@
 """The step kernel: one QP assembly, one backend call, one cross-check, one failure policy.
 
-Every entry point — :func:`qprr.solve`, :class:`qprr.Stepper` (``step``, ``run``,
-``rates_at``), :func:`qprr.resolved_rate` with every integrator, :func:`qprr.ik`,
-:func:`qprr.waypoint_ik` and ``qprr compare`` — goes through a :class:`Kernel`:
+Every entry point — :func:`qprr.solve`, :class:`qprr.Stepper` (``step``, ``run``, ``rates_at``),
+:func:`qprr.resolved_rate` with every integrator, :func:`qprr.ik`, :func:`qprr.waypoint_ik` and
+``qprr compare`` — goes through a :class:`Kernel`:
 
 1. the box: the intersection of every constraint's bounds on θ̇ at (q, Δt) — and θ̇_prev for
    the constraints that bound the change of rate (:meth:`Kernel.box`; an empty intersection is
@@ -20,12 +20,11 @@ With ``preserve_direction=True`` step 2 has a first stage: the largest α ∈ [0
 Jθ̇ = αξ inside the box (an LP, :func:`qprr.direction.max_scale`); the variant's QP, its check
 and the failure policy then run on α ξ (``Solution.scale`` = α; the residual stays ‖Jθ̇ − ξ‖).
 
-A preferred rate z (``qdot_pref``, a null-space preference) is one change of variable,
-u = θ̇ − z (:func:`~qprr.secondary.shifted`): the objective ‖ξ − Jθ̇‖² + ρ²‖θ̇ − z‖²_W (or
-min ‖θ̇ − z‖_W s.t. Jθ̇ = ξ) is the variant's own in u with ξ' = ξ − Jz and the box
-lb − z ≤ u ≤ ub − z, so steps 2 and 3 run unchanged on (ξ', box − z) and the answer is
-θ̇ = z + u, whose closed form is z + J^†(ξ − Jz) (with ``preserve_direction`` it is not
-defined: InputError).
+A preferred rate z (``qdot_pref``, a null-space preference) is one change of variable, u = θ̇ − z
+(:func:`~qprr.secondary.shifted`): the objective ‖ξ − Jθ̇‖² + ρ²‖θ̇ − z‖²_W (or min ‖θ̇ − z‖_W s.t.
+Jθ̇ = ξ) is the variant's own in u with ξ' = ξ − Jz and the box lb − z ≤ u ≤ ub − z, so steps 2 and
+3 run unchanged on (ξ', box − z) and the answer is θ̇ = z + u, whose closed form is z + J^†(ξ − Jz)
+(with ``preserve_direction`` it is not defined: InputError).
 """
 
 from __future__ import annotations
@@ -156,8 +155,8 @@ class Kernel:
         backends whose absolute tolerances misjudge a badly scaled problem). With
         ``preserve_direction`` the QP is that of α ξ (:meth:`scale`), α in ``extras["scale"]``.
         ``z``: the preferred rate (the QP in u = θ̇ − z, :func:`~qprr.secondary.shifted`; the
-        result is θ̇). ``same_matrices``: J, hence P and A, are those of the backend's last
-        solved call (:meth:`~qprr.backends.Backend.solve_same_matrices`).
+        result is θ̇). ``same_matrices``: J, hence P and A, are those of the backend's (``solver``'s)
+        last solved call (:meth:`~qprr.backends.Backend.solve_same_matrices`).
         Raises SolverError, InfeasibleError (InputError: ``z`` with ``preserve_direction``)."""
         if z is not None:
             if self.preserve_direction:
@@ -184,8 +183,7 @@ class Kernel:
         if equilibrate:
             qp = _equilibrated(qp)
         box = lb is not None and self.bounded  # (else the box is not passed to the backend)
-        send = solver.solve_same_matrices if same_matrices and solver is self.backend \
-            else solver.solve_trusted
+        send = solver.solve_same_matrices if same_matrices else solver.solve_trusted
         try:
             try:
                 result = send(qp.P, qp.q, qp.A, qp.b, lb if box else None, ub if box else None)
@@ -332,10 +330,12 @@ class Kernel:
         return err
 
     def _fallback_backend(self, name: str) -> Backend | None:
-        try:
-            return self._fallbacks.setdefault(name, self._fallbacks.get(name) or backend(name))
-        except SolverError:
-            return None
+        if name not in self._fallbacks:
+            try:
+                self._fallbacks[name] = backend(name)
+            except SolverError:
+                return None
+        return self._fallbacks[name]
 
     def _infeasible(self, J: np.ndarray, xi: np.ndarray, lb: np.ndarray,
                     ub: np.ndarray) -> InfeasibleError:

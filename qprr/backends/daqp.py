@@ -92,15 +92,12 @@ class DaqpBackend(FastBackend):
             self._box_ub[...] = ub
             self._box_lb[...] = lb
         if A is not None:
+            if not same:
+                self._A[...] = A
             self._bu[ms:] = b
             self._bl[ms:] = b
-            if same:
-                exitflag = self._model.update(H=None, f=self._f, bupper=self._bu,
-                                              blower=self._bl)
-            else:
-                self._A[...] = A
-                exitflag = self._model.update(H=H, f=self._f, A=self._A, bupper=self._bu,
-                                              blower=self._bl)
+            exitflag = self._model.update(H=H, f=self._f, A=None if same else self._A,
+                                          bupper=self._bu, blower=self._bl)
         elif ms:
             exitflag = self._model.update(H=H, f=self._f, bupper=self._bu, blower=self._bl)
         else:  # no constraint: daqp's update indexes bupper[0] when given empty bounds

@@ -36,12 +36,13 @@ def allof(a: np.ndarray) -> bool:
     """All of a boolean array."""
     return bool(np.count_nonzero(a) == a.size)
 
+
 #: The problem of a row whose closed form is singular (it becomes a SingularJacobianError).
 SINGULAR = "the closed form is singular (the Jacobian lost rank)"
 
 
 def closed_forms(variant: Variant, J: np.ndarray, xi: np.ndarray, problems: list[str],
-            idx: Sequence[int] | np.ndarray | None = None) -> np.ndarray:
+                 idx: Sequence[int] | np.ndarray | None = None) -> np.ndarray:
     """The variant's closed form of every row of J, ξ; a singular one is marked in ``problems``
     (at the row's index in ``idx``, its own position by default) and set to 0."""
     try:
@@ -55,7 +56,7 @@ def closed_forms(variant: Variant, J: np.ndarray, xi: np.ndarray, problems: list
 
 
 def zero_singular(out: np.ndarray, problems: list[str],
-                   idx: Sequence[int] | np.ndarray | None) -> np.ndarray:
+                  idx: Sequence[int] | np.ndarray | None) -> np.ndarray:
     """``out`` with its rows that are not finite set to 0 and marked singular in ``problems``
     (at the row's index in ``idx``, its own position when None)."""
     finite = np.isfinite(out)
@@ -68,9 +69,9 @@ def zero_singular(out: np.ndarray, problems: list[str],
 
 
 def certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
-               lb: np.ndarray, ub: np.ndarray, tol: float, problems: list[str],
-               floor_abs: np.ndarray, size: np.ndarray, offset: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
+              lb: np.ndarray, ub: np.ndarray, tol: float, problems: list[str],
+              floor_abs: np.ndarray, size: np.ndarray, offset: np.ndarray | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
     """References and certified active sets of K answers with boxes (the module docstring's
     active-set rounds; ``size``: ‖θ̇‖∞ per row). Round one takes the QP's own active sets for
     all rows at once; only the rows it does not certify go on to the next round."""
@@ -81,7 +82,7 @@ def certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
     at_upper = x >= ub - s
     at_lower = np.greater(x <= lb + s, at_upper)  # (a > b: a and not b, for booleans)
     slack = 1e-3 * s
-    closed = np.empty((K, n))
+    closed: np.ndarray  # (round one's references, then updated row by row)
     rows: np.ndarray | None = None  # None: every row (round one)
     for _ in range(2 * n + 2):
         pick: Callable[[np.ndarray], np.ndarray] = (
@@ -92,7 +93,8 @@ def certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
         some = anyof(act)
         ref = _references(variant, J_r, xi_r, act, hi, lb_r, ub_r, problems, rows, some)
         sl = pick(slack)
-        bad = np.greater((ref > ub_r + sl) | (ref < lb_r - sl), act)  # a free joint beyond
+        over, under = ref > ub_r + sl, ref < lb_r - sl
+        bad = np.greater(over | under, act)  # a free joint beyond its bound
         wrong: tuple[np.ndarray, np.ndarray] | None = None
         if some:
             wrong = _wrong_multipliers(variant, J_r, xi_r, ref, lo, hi, act, tol,
@@ -120,8 +122,8 @@ def certified(variant: Variant, J: np.ndarray, xi: np.ndarray, x: np.ndarray,
             break
         if wrong is not None:
             lo, hi = np.greater(lo, wrong[0]), np.greater(hi, wrong[1])
-        at_upper[idx] = hi | np.greater(ref > ub_r + sl, act)  # (over)
-        at_lower[idx] = lo | np.greater(ref < lb_r - sl, act)  # (under)
+        at_upper[idx] = hi | np.greater(over, act)
+        at_lower[idx] = lo | np.greater(under, act)
         rows = idx[failing]
     return closed, at_lower | at_upper
 
