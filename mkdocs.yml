@@ -79,6 +79,7 @@ nav:
       - qprr.backends: api/backends.md
       - qprr.fastpath: api/fastpath.md
       - qprr.kernel: api/kernel.md
+      - qprr.residual: api/residual.md
       - qprr.direction: api/direction.md
       - qprr.cross_check: api/cross_check.md
       - qprr.deferred: api/deferred.md

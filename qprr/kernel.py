@@ -8,7 +8,8 @@ Every entry point — :func:`qprr.solve`, :class:`qprr.Stepper` (``step``, ``run
    the constraints that bound the change of rate (:meth:`Kernel.box`; an empty intersection is
    an :class:`~qprr.errors.InfeasibleError` naming the joints);
 2. the QP of the objective (the variant), solved by the backend (:meth:`Kernel.solve`), whose
-   answer must lie within the box (an answer beyond it is a solver failure);
+   answer must lie within the box (an answer beyond it is a solver failure); a damped objective
+   on a long chain is posed with its task residual as variables (:mod:`qprr.residual`);
 3. the cross-check against the closed form (:func:`qprr.cross_check.cross_check`), K answers at
    a time;
 4. the failure policy: an answer the backend refused, or one that failed its check, is retried
@@ -46,9 +47,10 @@ from qprr.errors import (
     SingularJacobianError,
     SolverError,
 )
+from qprr.residual import ResidualForm
 from qprr.secondary import shifted
 from qprr.solution import Solution, Solutions
-from qprr.variants import QP, Variant
+from qprr.variants import Variant
 
 
 def as_constraints(limits: Any, n: int) -> list[Constraint]:
@@ -109,6 +111,8 @@ class Kernel:
         self._rest = list(zip(constraints[1:], self.uses_qdot_prev[1:], strict=True))
         self._fallbacks: dict[str, Backend] = {}
         self._P, self._q = np.empty((n, n)), np.empty(n)  # the QP's buffers, kept
+        #: The damped objective's residual form, x = (θ̇, r), for a long chain (else None).
+        self.residual = ResidualForm.of(variant, n)
 
     @property
     def tol(self) -> float:
@@ -177,16 +181,20 @@ class Kernel:
         if self.preserve_direction:
             alpha = self.scale(J, xi, lb, ub)
             xi = alpha * xi
-        kept = solver.buffers(self.n)  # (the backend's own P, q when it keeps a model, or None)
-        P, q = (self._P, self._q) if kept is None else kept
-        qp = self.variant.qp_into(J, xi, P, q)
+        form, box = self.residual, lb is not None and self.bounded  # (else no box is passed)
+        lo, hi = (lb, ub) if box else (None, None)
+        if form is None:
+            kept = solver.buffers(self.n)  # (the backend's own P, q while it keeps a model)
+            P, q = (self._P, self._q) if kept is None else kept
+            qp = self.variant.qp_into(J, xi, P, q)
+        else:
+            qp, (lo, hi) = form.qp(J, xi), form.box(lo, hi, J.shape[0])
         if equilibrate:
-            qp = _equilibrated(qp)
-        box = lb is not None and self.bounded  # (else the box is not passed to the backend)
+            qp = qp.equilibrated()
         send = solver.solve_same_matrices if same_matrices else solver.solve_trusted
         try:
             try:
-                result = send(qp.P, qp.q, qp.A, qp.b, lb if box else None, ub if box else None)
+                result = send(qp.P, qp.q, qp.A, qp.b, lo, hi)
             except QprrError:
                 raise
             except Exception as err:  # a backend of the caller's may raise anything
@@ -195,7 +203,9 @@ class Kernel:
                 raise SolverError(solver.name, f"returned {type(result).__name__}, not a "
                                                "BackendResult")
             if not solver.checks_results:  # (qprr's own backends check x themselves)
-                result.x = checked_result(solver.name, result.x, self.n)
+                result.x = checked_result(solver.name, result.x, qp.q.shape[0])
+            if form is not None:
+                result = form.answer(result)
             if box and check_bounds:
                 assert lb is not None and ub is not None  # box: both set
                 within_box(solver.name, result.x, lb, ub)
@@ -204,7 +214,7 @@ class Kernel:
             return result
         except SolverError:
             if qp.A is not None and qp.b is not None and box and lb is not None \
-                    and ub is not None and not _feasible(qp.A, qp.b, lb, ub):
+                    and ub is not None and form is None and not _feasible(qp.A, qp.b, lb, ub):
                 raise self._infeasible(J, xi, lb, ub) from None
             raise
 
@@ -372,18 +382,6 @@ def _bounds_of(c: Constraint, q: np.ndarray | None, dt: float | None, out: np.nd
     if prev is None:
         return c.rate_bounds(q, dt, out=out)
     return c.rate_bounds(q, dt, out=out, qdot_prev=prev)
-
-
-def _equilibrated(qp: QP) -> QP:
-    """The same QP scaled: ½xᵀ(P/α)x + (q/α)ᵀx, α = max|P|, and (A_i/β_i)x = b_i/β_i,
-    β_i = max_j |A_ij| (neither changes the minimizer or the feasible set)."""
-    alpha = float(np.abs(qp.P).max())
-    P, q = (qp.P / alpha, qp.q / alpha) if alpha > 0.0 else (qp.P.copy(), qp.q.copy())
-    if qp.A is None:
-        return QP(P, q)
-    beta = np.abs(qp.A).max(axis=1)
-    beta[beta == 0.0] = 1.0
-    return QP(P, q, qp.A / beta[:, None], qp.b / beta)
 
 
 def _feasible(A: np.ndarray, b: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> bool:

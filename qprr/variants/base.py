@@ -47,6 +47,17 @@ class QP(NamedTuple):
             return QP(self.P, self.q, A, b)
         return QP(self.P, self.q, np.vstack([A, self.A]), np.concatenate([b, self.b]))
 
+    def equilibrated(self) -> QP:
+        """The same QP scaled: ½xᵀ(P/α)x + (q/α)ᵀx, α = max|P|, and (A_i/β_i)x = b_i/β_i,
+        β_i = max_j |A_ij| (neither changes the minimizer or the feasible set)."""
+        alpha = float(np.abs(self.P).max())
+        P, q = (self.P / alpha, self.q / alpha) if alpha > 0.0 else (self.P.copy(), self.q.copy())
+        if self.A is None or self.b is None:
+            return QP(P, q)
+        beta = np.abs(self.A).max(axis=1)
+        beta[beta == 0.0] = 1.0
+        return QP(P, q, self.A / beta[:, None], self.b / beta)
+
 
 @dataclass(frozen=True, repr=False)
 class Variant:
