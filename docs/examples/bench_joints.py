@@ -1,7 +1,7 @@
 """Benchmark: cost per resolved-rate step against the number of joints n (issue 11).
 
 Run from the repository root: ``python docs/examples/bench_joints.py`` (about 15 s). Serial
-chains of n = 7, 14, 28 and 56 hinge joints (axes alternating z, y, x; links of 1/n m, so
+chains of n = 7, 14, 21, 28 and 56 hinge joints (axes alternating z, y, x; links of 1/n m, so
 that every chain reaches about 1 m), written as MJCF here, follow the same smooth body twists
 for 300 steps of 1 ms with ``Damped(rho=0.05)`` and velocity limits of 2 rad/s (none
 active: the QP's answer is the closed form's). Methods interleaved, best of several runs, timed
@@ -10,12 +10,15 @@ waiting for a core does not count):
 
 * numpy: ``robot.jacobian_into``, θ̇ = Jᵀ solve(JJᵀ + ρ²I, ξ), Euler — a 6×6 system at every n;
 * ``Stepper.run`` with its cross-check, and with ``cross_check="off"``;
-* the backend's own time (``Solution.solve_time``, wall clock: DAQP's update and solve of the
-  n×n QP; the median over a run's steps, the least over the runs);
+* the backend's own time in ``Stepper.run`` (``Solution.solve_time``, wall clock: DAQP's
+  update and solve; the median over a run's steps, the least over the runs), in the form the
+  kernel poses (``form``: the θ̇ form below ``qprr.residual.RESIDUAL_MIN_JOINTS`` joints, the
+  residual form from there on);
 * the same DAQP backend (``qprr.fast_backend("daqp")``, its model kept) on the same steps'
-  damped objective in residual form, x = (θ̇, r): min ½‖r‖² + ½ρ²‖θ̇‖² s.t. Jθ̇ + r = ξ, the
-  box on θ̇ only — a constant diagonal Hessian and m equality rows instead of the n×n
-  JᵀJ + ρ²I. qprr does not solve this form (yet); the column measures what it would save.
+  damped objective in each form: over θ̇ alone, P = JᵀJ + ρ²I (n×n, new at every step); and in
+  residual form, x = (θ̇, r): min ½‖r‖² + ½ρ²‖θ̇‖² s.t. Jθ̇ + r = ξ, the box on θ̇ only
+  (:mod:`qprr.residual`: a constant diagonal Hessian, J in m equality rows). The two columns
+  are what the threshold is set from.
 
 It prints the table and writes bench_joints.png (µs per step against n).
 """
@@ -30,9 +33,10 @@ from matplotlib.figure import Figure
 
 import qprr
 from qprr.plot import save_figure
+from qprr.residual import RESIDUAL_MIN_JOINTS
 
 FIGURES = Path(os.environ.get("QPRR_FIGURES") or Path(__file__).resolve().parents[1] / "figures")
-SIZES = (7, 14, 28, 56)
+SIZES = (7, 14, 21, 28, 56)
 STEPS, DT, RHO, ROUNDS = 300, 0.001, 0.05, 9
 AXES = ("0 0 1", "0 1 0", "1 0 0")
 
@@ -57,27 +61,38 @@ def twists(rng: np.random.Generator) -> np.ndarray:
     return np.hstack([v, w]) @ np.linalg.qr(rng.normal(size=(6, 6)))[0]
 
 
-def residual_form(J: np.ndarray, xi: np.ndarray, lb: np.ndarray, ub: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """DAQP's answers θ̇_k and own time (µs per solve, median) for the damped objective of each
-    (J_k, ξ_k) in residual form (the module docstring), the box lb ≤ θ̇ ≤ ub (r unbounded)."""
+def forms(J: np.ndarray, xi: np.ndarray, lb: np.ndarray, ub: np.ndarray
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """DAQP's answers θ̇_k and own times (µs per solve) for the damped objective of each
+    (J_k, ξ_k) with the box lb ≤ θ̇ ≤ ub, over θ̇ alone and in residual form (r unbounded):
+    (θ̇ form answers, its times, residual form answers, its times)."""
     K, m, n = J.shape
-    backend = qprr.fast_backend("daqp")
-    P = np.diag(np.r_[np.full(n, RHO**2), np.ones(m)])
-    q, A = np.zeros(n + m), np.hstack([J[0], np.eye(m)])
+    out = []
+    theta, residual = qprr.fast_backend("daqp"), qprr.fast_backend("daqp")
+    P, f = np.empty((n, n)), np.empty(n)
+    Pr = np.diag(np.r_[np.full(n, RHO**2), np.ones(m)])
+    fr, A = np.zeros(n + m), np.hstack([J[0], np.eye(m)])
     low, high = np.r_[lb, np.full(m, -np.inf)], np.r_[ub, np.full(m, np.inf)]
-    out, times = np.empty((K, n)), np.empty(K)
-    for k in range(K):
-        A[:, :n] = J[k]
-        result = backend.solve_trusted(P, q, A, xi[k], low, high)
-        out[k], times[k] = result.x[:n], result.solve_time
-    return out, times[1:]  # (the first call sets the model up)
+    for solve in ("theta", "residual"):
+        x, times = np.empty((K, n)), np.empty(K)
+        for k in range(K):
+            if solve == "theta":
+                np.matmul(J[k].T, J[k], out=P)
+                P.flat[:: n + 1] += RHO**2
+                np.negative(J[k].T @ xi[k], out=f)
+                result = theta.solve_trusted(P, f, None, None, lb, ub)
+            else:
+                A[:, :n] = J[k]
+                result = residual.solve_trusted(Pr, fr, A, xi[k], low, high)
+            x[k], times[k] = result.x[:n], result.solve_time
+        out += [x, times[1:]]  # (the first call sets the model up)
+    return out[0], out[1], out[2], out[3]
 
 
 def measure(path: Path, n: int) -> tuple[float, ...]:
-    """(n, numpy, Stepper.run, Stepper.run with the check off, DAQP's own time, DAQP's time
-    in residual form, the largest difference of the final θ, that of the two forms' θ̇) for
-    the chain of n joints in ``path``; times in µs per step."""
+    """(n, numpy, Stepper.run, Stepper.run with the check off, DAQP's own time in it,
+    DAQP's time over θ̇ alone and in residual form, the largest difference of the final θ,
+    that of the two forms' θ̇) for the chain of n joints in ``path``; times in µs per step."""
     robot = qprr.Robot.load(path)
     q0 = np.full(n, 0.3) * np.where(np.arange(n) % 2, 1.0, -1.0)
     xi = twists(np.random.default_rng(n))
@@ -112,13 +127,14 @@ def measure(path: Path, n: int) -> tuple[float, ...]:
     for k in range(STEPS):
         robot.jacobian_into(q[k], Js[k])
     lb, ub = -limits.qdot_max, limits.qdot_max  # (no position limits: the velocity box)
-    best_residual, gap_forms = np.inf, 0.0
+    best_theta = best_residual = np.inf
     for _ in range(ROUNDS):
-        qdot, times = residual_form(Js, xi, lb, ub)
-        best_residual = min(best_residual, float(np.median(times)) * 1e6)  # (as `own`)
-        gap_forms = float(np.max(np.abs(qdot - sols.qdot)))
-    return (n, best["numpy"], best["run"], best["run, check off"], min(own), best_residual,
-            float(np.max(np.abs(q[-1] - numpy_loop()))), gap_forms)
+        qdot_theta, t_theta, qdot_residual, t_residual = forms(Js, xi, lb, ub)
+        best_theta = min(best_theta, float(np.median(t_theta)) * 1e6)  # (as `own`)
+        best_residual = min(best_residual, float(np.median(t_residual)) * 1e6)
+    gap_forms = float(np.max(np.abs(qdot_theta - qdot_residual)))
+    return (n, best["numpy"], best["run"], best["run, check off"], min(own), best_theta,
+            best_residual, float(np.max(np.abs(q[-1] - numpy_loop()))), gap_forms)
 
 
 rows = []
@@ -128,19 +144,21 @@ with tempfile.TemporaryDirectory() as folder:
         path.write_text(chain_mjcf(n))
         rows.append(measure(path, n))
 
-print("| n | numpy µs/step | `Stepper.run` µs/step | ratio | check off | ratio | "
-      "DAQP's own µs | residual form µs | max \\|Δθ\\| vs numpy rad | max \\|Δθ̇\\| of the "
-      "forms rad/s |")
-print("|---|---|---|---|---|---|---|---|---|---|")
-for n, num, run, off, own, resid, gap, forms in rows:
+print("| n | numpy µs/step | `Stepper.run` µs/step | ratio | check off | ratio | form | "
+      "DAQP's own µs | DAQP θ̇ form µs | DAQP residual form µs | max \\|Δθ\\| vs numpy rad | "
+      "max \\|Δθ̇\\| of the forms rad/s |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+for n, num, run, off, own, theta, resid, gap, gap_forms in rows:
+    form = "residual" if n >= RESIDUAL_MIN_JOINTS else "θ̇"
     print(f"| {n} | {num:.1f} | {run:.1f} | {run / num:.2f}× | {off:.1f} | {off / num:.2f}× | "
-          f"{own:.1f} | {resid:.1f} | {gap:.1e} | {forms:.1e} |")
+          f"{form} | {own:.1f} | {theta:.1f} | {resid:.1f} | {gap:.1e} | {gap_forms:.1e} |")
 
 fig = Figure(figsize=(6.0, 3.6))
 ax = fig.add_subplot()
 ns = [r[0] for r in rows]
 for col, label in ((1, "numpy closed form"), (2, "Stepper.run"), (3, "Stepper.run, check off"),
-                   (4, "DAQP's own time"), (5, "DAQP, residual form")):
+                   (4, "DAQP's own time in Stepper.run"), (5, "DAQP, θ̇ form"),
+                   (6, "DAQP, residual form")):
     ax.plot(ns, [r[col] for r in rows], "o-", label=label)
 ax.set_xlabel("joints n")
 ax.set_ylabel("µs per step")

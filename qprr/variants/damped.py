@@ -126,7 +126,7 @@ class DampedWeighted(Variant):
     def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> QP:
         """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,)."""
         JtWx = J.T if self.Wx is None else J.T.dot(self.task_weight(J.shape[0]))
-        np.dot(JtWx, J, out=P)
+        JtWx.dot(J, out=P)  # (the method: np.dot's dispatch costs more than the product)
         rho = self.rho if self.constant_rho else self.damping(J)
         eyes = self._rho2_eye
         if self.W is not None:
@@ -138,7 +138,7 @@ class DampedWeighted(Variant):
             np.add(P, eye, out=P)
         else:
             add_to_diagonal(P, rho * rho)
-        np.dot(JtWx, xi, out=q)
+        JtWx.dot(xi, out=q)
         np.negative(q, out=q)
         return QP(P, q)
 
