@@ -1,6 +1,6 @@
 """Benchmark: cost per resolved-rate step against the number of joints n (issue 11).
 
-Run from the repository root: ``python docs/examples/bench_joints.py`` (about 15 s). Serial
+Run from the repository root: ``python docs/examples/bench_joints.py`` (about 16 s). Serial
 chains of n = 7, 14, 21, 28 and 56 hinge joints (axes alternating z, y, x; links of 1/n m, so
 that every chain reaches about 1 m), written as MJCF here, follow the same smooth body twists
 for 300 steps of 1 ms with ``Damped(rho=0.05)`` and velocity limits of 2 rad/s (none
@@ -10,6 +10,9 @@ waiting for a core does not count):
 
 * numpy: ``robot.jacobian_into``, θ̇ = Jᵀ solve(JJᵀ + ρ²I, ξ), Euler — a 6×6 system at every n;
 * ``Stepper.run`` with its cross-check, and with ``cross_check="off"``;
+* ``qprr.resolved_rate`` (Euler, open loop) on a straight line of 300 samples (4.1 cm in
+  0.3 s from the chain's pose at θ_0), against the numpy loop on that path's log twists (as
+  ``bench_calls.py``'s): two checked QPs per sample, the step's and the spline's node rate;
 * the backend's own time in ``Stepper.run`` (``Solution.solve_time``, wall clock: DAQP's
   update and solve; the median over a run's steps, the least over the runs), in the form the
   kernel poses (``form``: the θ̇ form below ``qprr.residual.RESIDUAL_MIN_JOINTS`` joints, the
@@ -114,7 +117,23 @@ def measure(path: Path, n: int) -> tuple[float, ...]:
     def run() -> None:
         own.append(float(np.median(checked.run(q0, xi)[1].solve_time)) * 1e6)
 
-    methods = {"numpy": numpy_loop, "run": run, "run, check off": lambda: unchecked.run(q0, xi)}
+    g0 = robot.fk(q0)
+    g1 = g0.copy()
+    g1[:3, 3] += [0.03, -0.02, 0.02]
+    line = qprr.StraightLine(g0, g1, duration=STEPS * DT)
+
+    def numpy_path() -> np.ndarray:  # (the same path's log twists, as bench_calls.py's loop)
+        q = q0
+        for twist in line.sample(DT).twists("log", "body"):
+            robot.jacobian_into(q, J)
+            q = q + DT * (J.T @ np.linalg.solve(J @ J.T + damping, twist))
+        return q
+
+    def plan() -> qprr.JointTrajectory:
+        return qprr.resolved_rate(robot, line, q0, qprr.Damped(rho=RHO), dt=DT, limits=limits)
+
+    methods = {"numpy": numpy_loop, "run": run, "run, check off": lambda: unchecked.run(q0, xi),
+               "numpy, path": numpy_path, "resolved_rate": plan}
     best = dict.fromkeys(methods, np.inf)
     for _ in range(ROUNDS):
         for name, method in methods.items():
@@ -123,6 +142,7 @@ def measure(path: Path, n: int) -> tuple[float, ...]:
             best[name] = min(best[name], (time.thread_time() - start) / STEPS * 1e6)
     q, sols = checked.run(q0, xi)
     assert not sols.active.any(), "a bound became active: the comparison assumes none"
+    assert not plan().n_active.any(), "a bound became active in resolved_rate"
     Js = np.empty((STEPS, 6, n))
     for k in range(STEPS):
         robot.jacobian_into(q[k], Js[k])
@@ -133,8 +153,9 @@ def measure(path: Path, n: int) -> tuple[float, ...]:
         best_theta = min(best_theta, float(np.median(t_theta)) * 1e6)  # (as `own`)
         best_residual = min(best_residual, float(np.median(t_residual)) * 1e6)
     gap_forms = float(np.max(np.abs(qdot_theta - qdot_residual)))
-    return (n, best["numpy"], best["run"], best["run, check off"], min(own), best_theta,
-            best_residual, float(np.max(np.abs(q[-1] - numpy_loop()))), gap_forms)
+    return (n, best["numpy"], best["run"], best["run, check off"], best["numpy, path"],
+            best["resolved_rate"], min(own), best_theta, best_residual,
+            float(np.max(np.abs(q[-1] - numpy_loop()))), gap_forms)
 
 
 rows = []
@@ -144,21 +165,26 @@ with tempfile.TemporaryDirectory() as folder:
         path.write_text(chain_mjcf(n))
         rows.append(measure(path, n))
 
-print("| n | numpy µs/step | `Stepper.run` µs/step | ratio | check off | ratio | form | "
-      "DAQP's own µs | DAQP θ̇ form µs | DAQP residual form µs | max \\|Δθ\\| vs numpy rad | "
-      "max \\|Δθ̇\\| of the forms rad/s |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-for n, num, run, off, own, theta, resid, gap, gap_forms in rows:
+print("| n | form | numpy µs/step | `Stepper.run` µs/step | ratio | check off | ratio | "
+      "numpy on the path µs/step | `resolved_rate` µs/step | ratio |")
+print("|---|---|---|---|---|---|---|---|---|---|")
+for n, num, run, off, num_path, plan, *_ in rows:
     form = "residual" if n >= RESIDUAL_MIN_JOINTS else "θ̇"
-    print(f"| {n} | {num:.1f} | {run:.1f} | {run / num:.2f}× | {off:.1f} | {off / num:.2f}× | "
-          f"{form} | {own:.1f} | {theta:.1f} | {resid:.1f} | {gap:.1e} | {gap_forms:.1e} |")
+    print(f"| {n} | {form} | {num:.1f} | {run:.1f} | {run / num:.2f}× | {off:.1f} | "
+          f"{off / num:.2f}× | {num_path:.1f} | {plan:.1f} | {plan / num_path:.2f}× |")
+print()
+print("| n | DAQP's own µs in `Stepper.run` | DAQP θ̇ form µs | DAQP residual form µs | "
+      "max \\|Δθ\\| vs numpy rad | max \\|Δθ̇\\| of the forms rad/s |")
+print("|---|---|---|---|---|---|")
+for n, *_, own, theta, resid, gap, gap_forms in rows:
+    print(f"| {n} | {own:.1f} | {theta:.1f} | {resid:.1f} | {gap:.1e} | {gap_forms:.1e} |")
 
 fig = Figure(figsize=(6.0, 3.6))
 ax = fig.add_subplot()
 ns = [r[0] for r in rows]
 for col, label in ((1, "numpy closed form"), (2, "Stepper.run"), (3, "Stepper.run, check off"),
-                   (4, "DAQP's own time in Stepper.run"), (5, "DAQP, θ̇ form"),
-                   (6, "DAQP, residual form")):
+                   (5, "resolved_rate"), (6, "DAQP's own time in Stepper.run"),
+                   (7, "DAQP, θ̇ form"), (8, "DAQP, residual form")):
     ax.plot(ns, [r[col] for r in rows], "o-", label=label)
 ax.set_xlabel("joints n")
 ax.set_ylabel("µs per step")
