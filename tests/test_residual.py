@@ -153,3 +153,55 @@ def test_resolved_rate_on_a_long_chain(chain: qprr.Robot, theta_form) -> None:
     np.testing.assert_allclose(traj.qdot, ref.qdot, atol=1e-10)
     np.testing.assert_allclose(traj.q, ref.q, atol=1e-12)
     assert traj.position_error.max() < 1e-3
+
+
+class _Failing(qprr.Backend):
+    """A backend that refuses every problem: the failure policy must answer in its place."""
+
+    name = "always_fails"
+
+    def __init__(self) -> None:
+        self.settings = {}
+
+    def solve(self, P, q, A, b, lb, ub, initvals=None):
+        raise qprr.SolverError(self.name, "failed on purpose")
+
+
+def test_a_refused_or_wrong_residual_form_answer_gets_the_failure_policy(
+        chain: qprr.Robot, theta_form) -> None:
+    from kernel_helpers import Perturbing
+
+    J, xi, limits = problem(chain, 5)
+    v = qprr.Damped(rho=0.05)
+    ref = theta_form(lambda: qprr.solve(J, xi, v, limits=limits, solver="daqp"))
+    refused = qprr.solve(J, xi, v, limits=limits, solver=_Failing())
+    assert refused.solver == "daqp" and refused.fallback.startswith("always_fails: ")
+    shrunk = Perturbing(bad=0, shift=0.0, scale=0.999)  # (0.999 x: within the box, not optimal)
+    wrong = qprr.solve(J, xi, v, limits=limits, solver=shrunk)
+    assert wrong.fallback is not None and "deviates from the closed form" in wrong.fallback
+    for sol in (refused, wrong):
+        np.testing.assert_allclose(sol.qdot, ref.qdot, atol=1e-9)
+    with pytest.raises(qprr.CrossCheckError):
+        qprr.solve(J, xi, v, limits=limits, solver=Perturbing(bad=0, shift=0.0, scale=0.999),
+                   fallback=False)
+
+
+def test_stepper_step_in_the_spatial_frame(chain: qprr.Robot, theta_form) -> None:
+    rng = np.random.default_rng(2)
+    xi = 0.5 * rng.normal(size=(50, 6))
+    limits = qprr.JointLimits(np.full(N, -3.0), np.full(N, 3.0), qdot_max=0.2)
+
+    def steps() -> tuple[np.ndarray, list[qprr.Solution]]:
+        stepper = qprr.Stepper(chain, qprr.Damped(rho=0.05), 0.001, limits=limits,
+                               frame="spatial")
+        q, sols = np.full(N, 0.3), []
+        for twist in xi:
+            q, sol = stepper.step(q, twist)
+            sols.append(sol)
+        return q, sols
+
+    (q, sols), (q_ref, refs) = steps(), theta_form(steps)
+    assert sum(s.n_active for s in sols) > 0
+    assert [s.n_active for s in sols] == [s.n_active for s in refs]
+    np.testing.assert_allclose([s.qdot for s in sols], [s.qdot for s in refs], atol=1e-10)
+    np.testing.assert_allclose(q, q_ref, atol=1e-12)
