@@ -36,11 +36,11 @@ def chain(tmp_path_factory: pytest.TempPathFactory) -> qprr.Robot:
 
 @pytest.fixture
 def theta_form(monkeypatch: pytest.MonkeyPatch):
-    """A function that runs its argument with the kernel on the θ̇ form at every n."""
-    def run(fn):
+    """A function that calls fn(*args, **kwargs) with the kernel on the θ̇ form at every n."""
+    def run(fn, *args, **kwargs):
         with monkeypatch.context() as m:
             m.setattr(residual, "RESIDUAL_MIN_JOINTS", 10**9)
-            return fn()
+            return fn(*args, **kwargs)
     return run
 
 
@@ -78,7 +78,7 @@ def test_the_residual_form_has_the_theta_forms_answer(chain: qprr.Robot, backend
         J, xi, limits = problem(chain, seed)
         v = qprr.Damped(rho=0.05)
         sol = qprr.solve(J, xi, v, limits=limits, solver=backend)  # (cross-checked)
-        ref = theta_form(lambda: qprr.solve(J, xi, v, limits=limits, solver=backend))
+        ref = theta_form(qprr.solve, J, xi, v, limits=limits, solver=backend)
         assert sol.fallback is None
         assert sol.qdot.shape == (N,)
         assert sol.n_active == ref.n_active > N // 2
