@@ -378,3 +378,23 @@ def test_damped_rho_zero_on_a_tall_jacobian():
     np.testing.assert_allclose(batch, [lsq, -lsq], atol=1e-12)
     np.testing.assert_allclose(v.closed_form(J, xi), lsq, atol=1e-12)
     np.testing.assert_allclose(qprr.solve(J, xi, v).qdot, lsq, atol=1e-9)
+
+
+@pytest.mark.parametrize(("label", "factory", "shapes"), [
+    *BATCH_VARIANTS, ("adaptive", lambda n: qprr.AdaptiveDamped(0.05, 0.1), [(6, 7), (6, 3)])],
+    ids=[*(b[0] for b in BATCH_VARIANTS), "adaptive"])
+def test_qp_into_writes_the_qp_of_qp(label, factory, shapes):
+    """The kernel's per-step qp_into (into its buffers, over stale contents) poses qp()'s QP."""
+    rng = np.random.default_rng(len(label) + 1)
+    for m, n in shapes:
+        v = factory(n)
+        J, xi = _stack(rng, 1, m, n)
+        P, q = np.full((n, n), np.nan), np.full(n, np.nan)  # (stale contents)
+        into, ref = v.qp_into(J[0], xi[0], P, q), v.qp(J[0], xi[0])
+        assert into.P is P and into.q is q
+        np.testing.assert_allclose(P, ref.P, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(q, ref.q, rtol=0, atol=1e-14)
+        assert (into.A is None) == (ref.A is None)
+        if ref.A is not None:
+            np.testing.assert_array_equal(into.A, ref.A)
+            np.testing.assert_array_equal(into.b, ref.b)

@@ -120,8 +120,7 @@ class DampedWeighted(Variant):
         """P = JᵀW_xJ + ρ²W, q = −JᵀW_xξ (normal equations of the damped objective)."""
         n = J.shape[1]
         P, q = np.empty((n, n)), np.empty(n)
-        self.qp_into(J, xi, P, q)
-        return QP(P=P, q=q)
+        return self.qp_into(J, xi, P, q)  # (with its rows where a subclass adds them)
 
     def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> QP:
         """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,)."""
