@@ -75,14 +75,22 @@ def extreme_eigenvalues(W: np.ndarray) -> tuple[float, float]:
 
 
 def singular_values(J: np.ndarray) -> np.ndarray:
-    """Singular values of J, largest first."""
+    """Singular values of J (m×n, or a stack K×m×n), largest first."""
     return np.linalg.svd(J, compute_uv=False)
 
 
 def rank_check(J: np.ndarray, rcond: float) -> None:
     """Raise SingularJacobianError when σ_min ≤ rcond·σ_max (σ_min over min(m, n) values; with
     rcond = 0, an exactly singular J)."""
-    s = singular_values(J)
+    if J.size:  # (LAPACK's dgesdd on Jᵀ, the same values in Fortran order, not copied:
+        # numpy's svd wrapper costs more than the 6×7 decomposition, and this runs every step)
+        m, n = J.shape
+        s, info = lapack().dgesdd(J.T, compute_uv=0,
+                                  lwork=3 * min(m, n) + max(m, n, 7 * min(m, n)))[1::2]
+        if info != 0:
+            raise np.linalg.LinAlgError(f"SVD did not converge (dgesdd info {info})")
+    else:
+        s = np.zeros(0)
     s_max = s[0] if s.size else 0.0
     s_min = s[-1] if s.size else 0.0
     if s_max == 0.0 or s_min <= rcond * s_max:

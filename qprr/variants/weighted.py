@@ -73,6 +73,22 @@ class Weighted(Variant):
             return QP(P=self.joint_weight(J.shape[1]), q=np.zeros(J.shape[1]), A=J, b=xi)
         return QP(P=J.T @ J, q=-J.T @ xi)
 
+    def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> QP:
+        """:meth:`qp` written into the kernel's buffers P (n×n) and q (n,), without the
+        arrays :meth:`qp` makes (this runs at every step)."""
+        if not self._is_fat(J):
+            J.T.dot(J, out=P)
+            J.T.dot(xi, out=q)
+            np.negative(q, out=q)
+            return QP(P, q)
+        if self.W is None:
+            P.fill(0.0)
+            P.ravel()[:: P.shape[0] + 1] = 1.0  # (I)
+        else:
+            P[...] = self.joint_weight(J.shape[1])
+        q.fill(0.0)
+        return QP(P, q, J, xi)
+
     def closed_form(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
         """W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹ξ (fat), J⁻¹ξ (square), (JᵀJ)⁻¹Jᵀξ (tall) (Lynch & Park eq. 6.7).
 
@@ -92,6 +108,34 @@ class Weighted(Variant):
         if m == n:
             return np.linalg.solve(J, xi)
         return min_norm_solve(J, xi)  # fat: Jᵀ(JJᵀ)⁻¹ξ; tall: (JᵀJ)⁻¹Jᵀξ
+
+    def closed_form_batch(self, J: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """:meth:`closed_form` over a stack J (K×m×n, body or spatial), ξ (K×m): the same
+        Householder QR, batched (numpy's ``qr`` on the stack; LAPACK dgeqrf for each problem).
+        Fat: J̃ᵀ = L⁻¹Jᵀ = QR, θ̇ = L⁻ᵀQ R⁻ᵀξ; tall: J = QR, θ̇ = R⁻¹Qᵀξ; square: J⁻¹ξ.
+
+        Raises:
+            np.linalg.LinAlgError: Some J_k is exactly rank deficient (a zero diagonal of R).
+        """
+        K, m, n = J.shape
+        if overrides(self, "closed_form", Weighted) or not K or not n:
+            return super().closed_form_batch(J, xi)
+        if m == n:
+            return cast(np.ndarray, np.linalg.solve(J, xi[..., None])[..., 0])
+        if m > n:
+            Q, R = np.linalg.qr(J)  # (K×m×n, K×n×n)
+            return cast(np.ndarray, np.linalg.solve(
+                R, np.matmul(Q.transpose(0, 2, 1), xi[..., None]))[..., 0])
+        Jt = J.transpose(0, 2, 1)
+        if self.W is not None:
+            self.joint_weight(n)  # W must be n×n (raises InputError)
+            L = self._W_chol  # type: ignore[attr-defined]  # (set with W, __post_init__)
+            Jt = np.linalg.solve(L, Jt)  # L⁻¹Jᵀ, each problem
+        Q, R = np.linalg.qr(Jt)  # (K×n×m, K×m×m)
+        x = np.matmul(Q, np.linalg.solve(R.transpose(0, 2, 1), xi[..., None]))[..., 0]
+        if self.W is not None:
+            x = np.linalg.solve(np.broadcast_to(L.T, (K, n, n)), x[..., None])[..., 0]
+        return cast(np.ndarray, x)
 
     def objective(self, J: np.ndarray, xi: np.ndarray, qdot: np.ndarray) -> float:
         if self._is_fat(J):
