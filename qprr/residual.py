@@ -27,8 +27,9 @@ from qprr.variants import QP, DampedWeighted, Variant
 from qprr.variants.base import overrides
 
 #: From this many joints the kernel solves the damped objective in residual form: measured
-#: with DAQP (bench_joints.py, model kept), the n×n form is cheaper at n = 14 and the
-#: residual form at n = 28 (25 against 44 µs at n = 7, 145 against 51 µs at n = 56).
+#: with DAQP (bench_joints.py, model kept; docs/guide/benchmarks.md), the n×n form is the
+#: cheaper at 7 and 14 joints, the two cost the same at 21, the residual form is the cheaper
+#: from 28 on (at 56 joints, about a fifth of the n×n form's time).
 RESIDUAL_MIN_JOINTS = 24
 
 
