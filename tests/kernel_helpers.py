@@ -88,6 +88,18 @@ def assert_rows(sols: Solutions, refs: list[qprr.Solution], qdot_tol: float = 1e
     np.testing.assert_array_equal(sols.n_active, [s.n_active for s in refs])
 
 
+class FailingBackend(qprr.Backend):
+    """A backend that always fails, to test how a solver failure is reported and mended."""
+
+    name = "always_fails"
+
+    def __init__(self) -> None:
+        self.settings = {}
+
+    def solve(self, P, q, A, b, lb, ub, initvals=None):  # type: ignore[override]
+        raise qprr.SolverError(self.name, "failed on purpose")
+
+
 class Perturbing(qprr.Backend):
     """A real DaqpBackend whose answer x to call number ``bad`` (0-based) becomes
     scale·x + shift (default x + 1e-3): a wrong QP answer the cross-check must catch. (Not a

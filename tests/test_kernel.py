@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 from helpers import robot
-from kernel_helpers import DT, RHO
+from kernel_helpers import DT, RHO, FailingBackend
 
 import qprr
 from qprr.backends import backend
@@ -19,18 +19,6 @@ from qprr.fastpath import DaqpBackend
 from qprr.kernel import BOUND_SLACK, Kernel, as_constraints, euler
 
 # --- backends that misbehave on purpose -----------------------------------------------------
-
-
-class _FailingBackend(qprr.Backend):
-    """A backend that always fails, to test how solve() reports a solver failure."""
-
-    name = "always_fails"
-
-    def __init__(self) -> None:
-        self.settings = {}
-
-    def solve(self, P, q, A, b, lb, ub, initvals=None):
-        raise qprr.SolverError(self.name, "failed on purpose")
 
 
 @pytest.mark.parametrize("variant", [qprr.MoorePenrose(), qprr.Weighted()], ids=["mp", "weighted"])
@@ -43,10 +31,10 @@ def test_solver_failure_on_a_least_squares_qp_is_a_solver_error(variant):
     qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01)
     # ... so a failing backend must surface as the SolverError it is, not as infeasibility.
     with pytest.raises(qprr.SolverError):
-        qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01, solver=_FailingBackend(),
+        qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01, solver=FailingBackend(),
                    fallback=False)
     # With the default failure policy the exact fallback answers, and says so.
-    sol = qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01, solver=_FailingBackend())
+    sol = qprr.solve(J, xi, variant, limits=lim, q=r.home, dt=0.01, solver=FailingBackend())
     assert sol.solver == "daqp"
     assert sol.fallback.startswith("always_fails: ")
 
@@ -57,7 +45,7 @@ def test_solver_failure_on_an_equality_qp_that_is_feasible_is_a_solver_error():
     lim = qprr.JointLimits.from_robot(r)
     with pytest.raises(qprr.SolverError) as info:
         qprr.solve(J, 0.01 * np.ones(6), qprr.MoorePenrose(), limits=lim, q=r.home, dt=0.01,
-                   solver=_FailingBackend(), fallback=False)
+                   solver=FailingBackend(), fallback=False)
     assert info.value.solver == "always_fails"
 
 

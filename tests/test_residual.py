@@ -7,8 +7,10 @@ backend, with weights, a preferred rate, Stepper.run and resolved_rate.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
+from kernel_helpers import FailingBackend, Perturbing
 
 import qprr
 import qprr.residual as residual
@@ -16,21 +18,27 @@ from qprr.backends import EXACT_BACKENDS, installed_backends
 from qprr.residual import RESIDUAL_MIN_JOINTS, ResidualForm
 
 N = 30  # joints: above the threshold, small enough to be quick
-AXES = ("0 0 1", "0 1 0", "1 0 0")
+AXES = ([0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0])
 
 
 @pytest.fixture(scope="module")
 def chain(tmp_path_factory: pytest.TempPathFactory) -> qprr.Robot:
-    """A serial chain of N hinges (links of 1/N m), as docs/examples/bench_joints.py builds."""
+    """A serial chain of N hinges (links of 1/N m, axes z, y, x in turn, the site ``ee`` at the
+    tip), built with MuJoCo's model editing API (mjSpec) and saved as MJCF."""
     link = 1.0 / N
-    body = f'<site name="ee" pos="0 0 {link}"/>'
-    for i in reversed(range(N)):
-        body = (f'<body name="b{i}" pos="0 0 {0.0 if i == 0 else link}">'
-                f'<joint name="j{i}" type="hinge" axis="{AXES[i % 3]}" range="-3 3"/>'
-                f'<geom type="capsule" fromto="0 0 0 0 0 {link}" size="0.01" mass="0.1"/>'
-                f"{body}</body>")
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False  # (ranges in radians)
+    body = spec.worldbody
+    for i in range(N):
+        body = body.add_body(name=f"b{i}", pos=[0.0, 0.0, 0.0 if i == 0 else link])
+        body.add_joint(name=f"j{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=AXES[i % 3],
+                       range=[-3.0, 3.0])
+        body.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[0, 0, 0, 0, 0, link],
+                      size=[0.01, 0.0, 0.0], mass=0.1)
+    body.add_site(name="ee", pos=[0.0, 0.0, link])
+    spec.compile()
     path = tmp_path_factory.mktemp("chain") / "chain.xml"
-    path.write_text(f'<mujoco model="chain"><worldbody>{body}</worldbody></mujoco>')
+    path.write_text(spec.to_xml())
     return qprr.Robot.load(path)
 
 
@@ -155,26 +163,12 @@ def test_resolved_rate_on_a_long_chain(chain: qprr.Robot, theta_form) -> None:
     assert traj.position_error.max() < 1e-3
 
 
-class _Failing(qprr.Backend):
-    """A backend that refuses every problem: the failure policy must answer in its place."""
-
-    name = "always_fails"
-
-    def __init__(self) -> None:
-        self.settings = {}
-
-    def solve(self, P, q, A, b, lb, ub, initvals=None):
-        raise qprr.SolverError(self.name, "failed on purpose")
-
-
 def test_a_refused_or_wrong_residual_form_answer_gets_the_failure_policy(
         chain: qprr.Robot, theta_form) -> None:
-    from kernel_helpers import Perturbing
-
     J, xi, limits = problem(chain, 5)
     v = qprr.Damped(rho=0.05)
     ref = theta_form(lambda: qprr.solve(J, xi, v, limits=limits, solver="daqp"))
-    refused = qprr.solve(J, xi, v, limits=limits, solver=_Failing())
+    refused = qprr.solve(J, xi, v, limits=limits, solver=FailingBackend())
     assert refused.solver == "daqp" and refused.fallback.startswith("always_fails: ")
     shrunk = Perturbing(bad=0, shift=0.0, scale=0.999)  # (0.999 x: within the box, not optimal)
     wrong = qprr.solve(J, xi, v, limits=limits, solver=shrunk)
