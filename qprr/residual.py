@@ -49,10 +49,12 @@ class ResidualForm:
     def of(variant: Variant, n: int) -> ResidualForm | None:
         """The form for ``variant`` on n joints, or None where the kernel keeps the θ̇ form:
         fewer than :data:`RESIDUAL_MIN_JOINTS` joints, a variant that is not damped, ρ = 0 or
-        a ρ that depends on J, or a subclass with a QP of its own (``qp_into`` overridden)."""
+        a ρ that depends on J, or a subclass with a QP of its own (``qp`` or ``qp_into``
+        overridden)."""
         if n < RESIDUAL_MIN_JOINTS or not isinstance(variant, DampedWeighted) \
                 or not variant.constant_rho or variant.rho == 0.0 \
-                or overrides(variant, "qp_into", DampedWeighted):
+                or overrides(variant, "qp_into", DampedWeighted) \
+                or overrides(variant, "qp", DampedWeighted):
             return None
         return ResidualForm(variant, n)
 

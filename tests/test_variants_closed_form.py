@@ -398,3 +398,32 @@ def test_qp_into_writes_the_qp_of_qp(label, factory, shapes):
         if ref.A is not None:
             np.testing.assert_array_equal(into.A, ref.A)
             np.testing.assert_array_equal(into.b, ref.b)
+
+
+@pytest.mark.parametrize("base", [qprr.Weighted, qprr.Damped], ids=["weighted", "damped"])
+def test_a_subclass_qp_is_the_one_the_kernel_solves(base):
+    """A subclass that poses its own qp() (here the objective doubled: the same minimizer) is
+    what the kernel's qp_into writes, not its base's; one that also defines qp_into keeps it,
+    and either calling its base's methods does not recurse. Neither is posed in residual form."""
+    class Scaled(base):
+        def qp(self, J, xi):
+            qp = super().qp(J, xi)
+            return qprr.variants.QP(2.0 * qp.P, 2.0 * qp.q, qp.A, qp.b)
+
+    class Both(Scaled):
+        def qp_into(self, J, xi, P, q):
+            return super().qp_into(J, xi, P, q)
+
+    rng = np.random.default_rng(5)
+    J, xi = _stack(rng, 1, 6, 7)
+    ref = base().qp(J[0], xi[0])
+    P, q = np.empty((7, 7)), np.empty(7)
+    Scaled().qp_into(J[0], xi[0], P, q)
+    np.testing.assert_allclose(P, 2.0 * ref.P, rtol=1e-15)
+    np.testing.assert_allclose(q, 2.0 * ref.q, rtol=1e-15)
+    Both().qp_into(J[0], xi[0], P, q)  # (its own qp_into: the base's QP)
+    np.testing.assert_allclose(P, ref.P, rtol=1e-15)
+    np.testing.assert_allclose(Both().qp(J[0], xi[0]).P, 2.0 * ref.P, rtol=1e-15)
+    sol = qprr.solve(J[0], xi[0], Scaled())  # (checked against the same closed form)
+    np.testing.assert_allclose(sol.qdot, base().closed_form(J[0], xi[0]), atol=1e-9)
+    assert qprr.residual.ResidualForm.of(Scaled(), 30) is None

@@ -120,10 +120,21 @@ class DampedWeighted(Variant):
         """P = JᵀW_xJ + ρ²W, q = −JᵀW_xξ (normal equations of the damped objective)."""
         n = J.shape[1]
         P, q = np.empty((n, n)), np.empty(n)
-        return self.qp_into(J, xi, P, q)  # (with its rows where a subclass adds them)
+        # (qp_into where a subclass changes it, as AdaptiveDamped adds its rows at ρ = 0)
+        if overrides(self, "qp_into", DampedWeighted):
+            return self.qp_into(J, xi, P, q)
+        return self._qp_into(J, xi, P, q)
 
     def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> QP:
-        """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,)."""
+        """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,); a subclass
+        with a :meth:`qp` of its own (and not a ``qp_into``) gets that one written into them."""
+        if overrides(self, "qp", DampedWeighted) and not overrides(self, "qp_into",
+                                                                   DampedWeighted):
+            return Variant.qp_into(self, J, xi, P, q)
+        return self._qp_into(J, xi, P, q)
+
+    def _qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> QP:
+        """The damped QP itself, into the buffers (:meth:`qp` of this class)."""
         JtWx = J.T if self.Wx is None else J.T.dot(self.task_weight(J.shape[0]))
         JtWx.dot(J, out=P)  # (the method: np.dot's dispatch costs more than the product)
         rho = self.rho if self.constant_rho else self.damping(J)
