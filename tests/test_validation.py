@@ -209,9 +209,9 @@ def test_check_scalar_bounds():
 
 
 @pytest.mark.parametrize("bad", [True, False, np.bool_(True), "1.0", b"1", None, [1.0],
-                                 np.ones(2), 1 + 0j, object()],
+                                 np.ones(2), 1 + 0j, object(), [0.0, []], [1.0, [2.0]]],
                          ids=["True", "False", "np_bool", "str", "bytes", "None", "list",
-                              "array", "complex", "object"])
+                              "array", "complex", "object", "ragged", "ragged2"])
 def test_check_scalar_refuses_what_is_not_a_real_number(bad):
     refused("rho", check_scalar, bad, "rho", match="expected a")
     refused("rho", check_positive, bad, "rho", match="expected a")
