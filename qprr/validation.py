@@ -139,13 +139,16 @@ def check_scalar(x: Any, name: str, *, low: float = -math.inf, high: float = mat
     what = f" ({unit})" if unit else ""
     if isinstance(x, (bool, np.bool_)) or isinstance(x, (str, bytes)) or x is None:
         raise InputError(name, f"expected a number{what}, got {x!r}.")
-    try:  # (iscomplexobj makes an array of x: a ragged sequence is refused there)
+    try:
         complex_ = isinstance(x, complex) or np.iscomplexobj(x)
-        v = None if complex_ else float(x)
+    except (TypeError, ValueError):  # (a ragged sequence: float() below refuses it)
+        complex_ = False
+    if complex_:
+        raise InputError(name, f"expected a real number{what}, got {x!r}.")
+    try:
+        v = float(x)
     except (TypeError, ValueError):
         raise InputError(name, f"expected a number{what}, got {x!r}.") from None
-    if v is None:
-        raise InputError(name, f"expected a real number{what}, got {x!r}.")
     too_low = v <= low if low_open else v < low
     if not math.isfinite(v) or too_low or v > high:
         lo = "(" if low_open else "["

@@ -71,6 +71,16 @@ class Variant:
     equality_constrained: ClassVar[bool] = False
     #: The variant's name in reports and in the registry.
     name: ClassVar[str] = "variant"
+    #: The class's :meth:`qp` is more derived than its :meth:`qp_into` (a subclass posed its
+    #: own QP and kept an inherited qp_into): a shipped qp_into then writes that QP instead of
+    #: its own. Set per class.
+    own_qp: ClassVar[bool] = False
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        mro = [c.__dict__ for c in cls.__mro__]
+        cls.own_qp = next(i for i, d in enumerate(mro) if "qp" in d) < \
+            next(i for i, d in enumerate(mro) if "qp_into" in d)
 
     def __repr__(self) -> str:
         """One line: the parameters, arrays summarised by their shape."""

@@ -68,13 +68,9 @@ class DampedWeighted(Variant):
     # ρ²I per n of the constant ρ, made on first use by qp_into (None: not made for this one)
     _rho2_eye: ClassVar[dict[int, np.ndarray] | None] = None
 
-    #: A subclass poses its own :meth:`qp` (and no ``qp_into``): qp_into writes that one.
-    own_qp: ClassVar[bool] = False
-
     def __init_subclass__(cls, **kwargs: object) -> None:
         super().__init_subclass__(**kwargs)
         cls.constant_rho = cls.damping is DampedWeighted.damping
-        cls.own_qp = cls.qp is not DampedWeighted.qp and cls.qp_into is DampedWeighted.qp_into
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "rho", check_rho(self.rho))
@@ -131,7 +127,7 @@ class DampedWeighted(Variant):
 
     def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> QP:
         """:meth:`qp` written into given buffers P (n×n, C-ordered) and q (n,); a subclass
-        with a :meth:`qp` of its own (and not a ``qp_into``) gets that one written into them."""
+        with a :meth:`qp` of its own (:attr:`own_qp`) gets that one written into them."""
         if self.own_qp:
             return Variant.qp_into(self, J, xi, P, q)
         return self._qp_into(J, xi, P, q)

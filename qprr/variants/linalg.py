@@ -82,7 +82,7 @@ def singular_values(J: np.ndarray) -> np.ndarray:
 def rank_check(J: np.ndarray, rcond: float) -> None:
     """Raise SingularJacobianError when σ_min ≤ rcond·σ_max (σ_min over min(m, n) values; with
     rcond = 0, an exactly singular J)."""
-    if J.size:  # (LAPACK's dgesdd on Jᵀ, the same values in Fortran order, not copied:
+    if J.size:  # (LAPACK's dgesdd on Jᵀ, the same values in the Fortran order LAPACK reads:
         # numpy's svd wrapper costs more than the 6×7 decomposition, and this runs every step)
         m, n = J.shape
         s, info = lapack().dgesdd(J.T, compute_uv=0,

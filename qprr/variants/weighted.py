@@ -76,8 +76,8 @@ class Weighted(Variant):
     def qp_into(self, J: np.ndarray, xi: np.ndarray, P: np.ndarray, q: np.ndarray) -> QP:
         """:meth:`qp` written into the kernel's buffers P (n×n) and q (n,), without the
         arrays :meth:`qp` makes (this runs at every step). A subclass with a :meth:`qp` of its
-        own (and not a ``qp_into``) gets it written into the buffers (the default)."""
-        if overrides(self, "qp", Weighted) and not overrides(self, "qp_into", Weighted):
+        own (:attr:`own_qp`) gets it written into the buffers (the default)."""
+        if self.own_qp:
             return super().qp_into(J, xi, P, q)
         if not self._is_fat(J):
             J.T.dot(J, out=P)
