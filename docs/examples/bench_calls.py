@@ -18,6 +18,17 @@ by other jobs on a shared machine):
   ConfigurationLimit, daqp, damping ρ²), ``integrate_inplace`` — the same motion, closed loop;
 * ``import qprr`` against ``import numpy, mujoco`` in fresh processes.
 
+Two more loops measure the floor under the goals of issue 11, what the same work costs with
+none of qprr's layers:
+
+* numpy, RK4 gain 5: the closed-form loop through RK4's four stages (the segment's log twist,
+  the feedback at g*(t_k), g*(t_k + Δt/2) twice and g*(t_k + Δt)), no QP at all;
+* daqp by hand: ``daqp.Model`` updated and solved in a plain loop, per sample the two QPs
+  ``resolved_rate`` solves (the spline's node rate with the path's twist ξ(t_k), then the
+  step's rate with the log twist; the second keeps DAQP's factorization), the box of
+  ``JointLimits.rate_bounds``, Euler; no cross-check, no validation, no diagnostics. It must
+  plan what ``resolved_rate`` plans: the script prints the largest difference in θ.
+
 It writes docs/figures/bench_calls.png (time per step relative to the numpy loop).
 """
 
@@ -29,6 +40,7 @@ import time
 import warnings
 from pathlib import Path
 
+import daqp
 import mink
 import numpy as np
 from matplotlib.figure import Figure
@@ -71,6 +83,62 @@ def planned(integrator: str, gain: float) -> np.ndarray:
 samples = path.sample(DT)
 TWISTS, POSES = np.asarray(samples.twists("log", "body")), samples.poses
 STEPS = len(TWISTS)
+
+
+def numpy_rk4(gain: float) -> np.ndarray:
+    samples = path.sample(DT)
+    twists, poses = samples.twists("log", "body"), samples.poses
+    middle, end = path.poses(samples.t[:-1] + DT / 2), path.poses(samples.t[:-1] + DT)
+    J = np.empty((6, robot.n))
+    damping = RHO**2 * np.eye(6)
+
+    def rate(q: np.ndarray, xi: np.ndarray, g_desired: np.ndarray) -> np.ndarray:
+        robot.jacobian_into(q, J)
+        xi = xi + gain * qprr.lie.log(qprr.lie.inverse(robot.last_pose()) @ g_desired)
+        return J.T @ np.linalg.solve(J @ J.T + damping, xi)
+
+    q = q0.copy()
+    for k, xi in enumerate(twists):
+        k1 = rate(q, xi, poses[k])
+        k2 = rate(q + DT / 2 * k1, xi, middle[k])
+        k3 = rate(q + DT / 2 * k2, xi, middle[k])
+        k4 = rate(q + DT * k3, xi, end[k])
+        q = q + DT / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return q
+
+
+def daqp_by_hand(gain: float) -> np.ndarray:
+    samples = path.sample(DT)
+    twists, poses = samples.twists("log", "body"), samples.poses
+    nodes = path.twists(samples.t, "body")  # ξ(t_k), the node rates' twists
+    n = robot.n
+    J, H, f, box = np.empty((6, n)), np.empty((n, n)), np.empty(n), np.empty((2, n))
+    upper, lower = np.empty(n), np.empty(n)
+    model = daqp.Model()
+    model.settings = {"primal_tol": 1e-12}  # qprr's setting for daqp
+    q = q0.copy()
+    for k, xi in enumerate(twists):
+        robot.jacobian_into(q, J)
+        node = nodes[k]
+        if gain:
+            e = gain * qprr.lie.log(qprr.lie.inverse(robot.last_pose()) @ poses[k])
+            xi, node = xi + e, node + e
+        lower[:], upper[:] = limits.rate_bounds(q, DT, out=box)
+        J.T.dot(J, out=H)
+        H.ravel()[:: n + 1] += RHO**2
+        np.negative(J.T.dot(node), out=f)
+        if k == 0:
+            model.setup(H, f, np.zeros((0, n)), upper, lower, np.zeros(n, dtype=np.intc))
+        else:
+            model.update(H=H, f=f, bupper=upper, blower=lower)
+        _, _, flag, _ = model.solve()  # the node rate (kept by resolved_rate for the spline)
+        np.negative(J.T.dot(xi), out=f)
+        model.update(f=f, bupper=upper, blower=lower)  # the same H: DAQP keeps its factor
+        qdot, _, flag2, _ = model.solve()
+        if flag != 1 or flag2 != 1:
+            raise RuntimeError(f"daqp by hand: exit flags {flag}, {flag2} at step {k}")
+        q = q + DT * qdot
+    return q
 
 
 def numpy_given() -> np.ndarray:
@@ -119,6 +187,9 @@ METHODS = {
     "fk + log + Stepper.step, gain 5": stepper_closed_loop,
     "Stepper.run, twists given": stepper_run,
     "mink.solve_ik, closed loop": mink_loop,
+    "floor: numpy, RK4 gain 5": lambda: numpy_rk4(GAIN),
+    "floor: daqp by hand, open loop": lambda: daqp_by_hand(0.0),
+    "floor: daqp by hand, gain 5": lambda: daqp_by_hand(GAIN),
 }
 
 
@@ -156,6 +227,10 @@ def baseline(name: str) -> float:
     return us["numpy, open loop" if "open loop" in name else "numpy, gain 5"]
 
 
+def baseline_ratio(name: str) -> float:
+    return us[name] / baseline(name)
+
+
 print(f"Panda, Damped(rho={RHO}), JointLimits.from_robot; {STEPS} steps of {DT * 1e3:g} ms "
       f"({SECONDS:g} s path); fastest of {ROUNDS} interleaved rounds; load average "
       f"{os.getloadavg()[0]:.1f} at the end.\n")
@@ -169,15 +244,29 @@ print(f"\nresolved_rate rk4 gain 5: {rk4:.2f} s for a {SECONDS:g} s trajectory "
       f"({SECONDS / rk4:.2f}× real time)")
 print(f"mink / resolved_rate euler gain 5: "
       f"{us['mink.solve_ik, closed loop'] / us['resolved_rate euler, gain 5']:.2f}")
+floor_rk4 = us["floor: numpy, RK4 gain 5"] * STEPS * 1e-6
+print(f"floor: numpy RK4 gain 5, no QP: {floor_rk4:.2f} s for the {SECONDS:g} s trajectory "
+      f"({SECONDS / floor_rk4:.2f}× real time; the goal for resolved_rate rk4: ≥ 5×)")
+print(f"floor: daqp by hand {baseline_ratio('floor: daqp by hand, open loop'):.2f}× the numpy "
+      f"loop open loop, {baseline_ratio('floor: daqp by hand, gain 5'):.2f}× with gain 5 (the "
+      f"goal for resolved_rate euler: ≤ 2×); mink / daqp by hand gain 5: "
+      f"{us['mink.solve_ik, closed loop'] / us['floor: daqp by hand, gain 5']:.2f} (the goal "
+      f"for resolved_rate: ≥ 3)")
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    apart = [float(np.max(np.abs(daqp_by_hand(g) - planned("euler", g)))) for g in (0.0, GAIN)]
+print(f"daqp by hand plans what resolved_rate plans: |Δθ| at the end {apart[0]:.1e} rad (open "
+      f"loop), {apart[1]:.1e} rad (gain 5)")
 print(f"import qprr {imports['import qprr']:.2f} s, import numpy, mujoco "
       f"{imports['import numpy, mujoco']:.2f} s: "
       f"{imports['import qprr'] / imports['import numpy, mujoco']:.2f}×")
 
-fig = Figure(figsize=(7.5, 3.6), layout="constrained")
+fig = Figure(figsize=(7.5, 4.2), layout="constrained")
 ax = fig.subplots()
 names = list(us)
 ratios = [us[k] / baseline(k) for k in names]
-ax.barh(names, ratios, color=["0.6" if k.startswith("numpy") else "C0" for k in names])
+ax.barh(names, ratios, color=["0.6" if k.startswith("numpy") else "0.8" if k.startswith("floor")
+                             else "C0" for k in names])
 ax.axvline(1.0, color="k", lw=0.8)
 ax.invert_yaxis()
 ax.set_xlabel("time per step / numpy loop doing the same work")
