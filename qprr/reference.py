@@ -322,8 +322,11 @@ def assemble_trajectory(robot: Robot, ref: Reference, qs: list[np.ndarray],
     dev = np.full(N, np.nan)
     n_act = np.zeros(N)
     st = np.full(N, np.nan)
-    for k, (qd, d, a, tm) in enumerate(diags[:N]):
-        qdot[k], dev[k], n_act[k], st[k] = qd, d, a, tm
+    done = diags[:N]
+    if done:  # (the columns at once: four element writes per sample cost more)
+        rates, devs, acts, times = zip(*done, strict=True)
+        K = len(done)
+        qdot[:K], dev[:K], n_act[:K], st[:K] = np.reshape(rates, (K, n)), devs, acts, times
     t = ref.t[:N]
     poses = np.empty((N, 4, 4))
     desired = np.array(ref.poses[:N], dtype=np.float64).reshape(N, 4, 4)  # g*(t_k) as sampled
