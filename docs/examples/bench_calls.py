@@ -26,8 +26,11 @@ none of qprr's layers:
 * daqp by hand: ``daqp.Model`` updated and solved in a plain loop, per sample the two QPs
   ``resolved_rate`` solves (the spline's node rate with the path's twist ξ(t_k), then the
   step's rate with the log twist; the second keeps DAQP's factorization), the box of
-  ``JointLimits.rate_bounds``, Euler; no cross-check, no validation, no diagnostics. It must
-  plan what ``resolved_rate`` plans: the script prints the largest difference in θ.
+  ``JointLimits.rate_bounds``, Euler; no cross-check, no validation, no diagnostics.
+
+Both must plan what ``resolved_rate`` plans (numpy's RK4: ``resolved_rate``'s RK4 without
+limits, where the QP is the closed form): the script prints how far apart they end and exits
+with an error beyond 1e-9 rad.
 
 It writes docs/figures/bench_calls.png (time per step relative to the numpy loop).
 """
@@ -252,11 +255,16 @@ print(f"floor: daqp by hand {baseline_ratio('floor: daqp by hand, open loop'):.2
       f"goal for resolved_rate euler: ≤ 2×); mink / daqp by hand gain 5: "
       f"{us['mink.solve_ik, closed loop'] / us['floor: daqp by hand, gain 5']:.2f} (the goal "
       f"for resolved_rate: ≥ 3)")
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")
-    apart = [float(np.max(np.abs(daqp_by_hand(g) - planned("euler", g)))) for g in (0.0, GAIN)]
+# The floor loops do the same work: daqp by hand ends where resolved_rate does, and numpy's RK4
+# where resolved_rate's RK4 without limits does (the QP is then the closed form).
+apart = [float(np.max(np.abs(daqp_by_hand(g) - planned("euler", g)))) for g in (0.0, GAIN)]
+free = qprr.resolved_rate(robot, path, q0, variant, dt=DT, gain=GAIN, integrator="rk4").q[-1]
+apart_rk4 = float(np.max(np.abs(numpy_rk4(GAIN) - free)))
 print(f"daqp by hand plans what resolved_rate plans: |Δθ| at the end {apart[0]:.1e} rad (open "
-      f"loop), {apart[1]:.1e} rad (gain 5)")
+      f"loop), {apart[1]:.1e} rad (gain 5); numpy RK4 against resolved_rate rk4 without "
+      f"limits: {apart_rk4:.1e} rad")
+if max(*apart, apart_rk4) > 1e-9:
+    sys.exit("a floor loop does not plan what resolved_rate plans: it is not the same work")
 print(f"import qprr {imports['import qprr']:.2f} s, import numpy, mujoco "
       f"{imports['import numpy, mujoco']:.2f} s: "
       f"{imports['import qprr'] / imports['import numpy, mujoco']:.2f}×")
